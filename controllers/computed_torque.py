@@ -22,7 +22,7 @@ Per tick with an exact rigid-body model (``bind``): the servo acceleration is wr
 live data's ``qacc`` (one product with the state), one ``mj_rne`` with the acceleration flag
 gives D_rb v + h + G from the step's kinematics and velocities (the rotor inertia J_m·gear² is
 not in ``mj_rne``: it is added as a diagonal term), and the drive map with friction is a
-second product: six calls.
+second product, with the reference terms folded into per-tick matrices: four calls a tick.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ from trackctl.dynamics_model import DriveMap, DynamicsModel, model_from_params
 from trackctl.errors import ConfigError
 
 PATH = "controller"
+BLOCK = 256  # ticks per block of per-tick matrices (see ``ComputedTorque.bind``)
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,8 @@ class ComputedTorque:
         v = A[i] − W_v z goes into ``qacc`` (A = q̈_d + K_v q̇_d + K_p q_d over the run, W_v
         K_p and K_v on the state; 0 at dofs not controlled); r = ``mj_rne`` (flag 1) = D_rb v
         + h + G; then u = B [r; z] + C[i] with τ = r + J_a v + f q̇ (J_a the armature, f the
-        friction) mapped to each drive's command (DriveMap: U_a = g_τ τ + g_e q̇).
+        friction) mapped to each drive's command (DriveMap: U_a = g_τ τ + g_e q̇). A[i] and
+        C[i] ride in the last column of per-tick matrices against [z; 1] and [r; z; 1].
         """
         model = self.model
         if not model.exact_rigid:
@@ -127,11 +129,7 @@ class ComputedTorque:
         b[:, nv:] = -(tg * arm)[:, None] * wv[dofs]  # g_τ J_a (−W_v z)
         b[rows, nv + inputs.dq_index] += tg * model.friction_coef + eg  # (g_τ f + g_e) q̇
         c = (tg * arm) * a[:, dofs]  # g_τ J_a A[i]
-        rows_a, rows_c = list(a), list(c)
-        y = np.zeros(nv + nz)
-        head, tail = y[:nv], y[nv:]
-        z, out, qacc, tmp_v, tmp = inputs.z, inputs.command, d.qacc, np.zeros(nv), np.zeros(n)
-        wv_dot, subtract, add, rne, mul_m = wv.dot, np.subtract, np.add, mujoco.mj_rne, mujoco.mj_mulM
+        z, out, qacc, rne = inputs.z, inputs.command, d.qacc, mujoco.mj_rne
         if np.any(m.tendon_armature != 0) or m.nflex:
             # inertia that mj_rne does not see (tendon armature, flexes): D v from the step's
             # factorised D (armature included) plus the step's h + G
@@ -140,7 +138,8 @@ class ComputedTorque:
             y = np.zeros(2 * nv + nz)
             head, bias_part, tail = y[:nv], y[nv : 2 * nv], y[2 * nv :]
             b = np.hstack([b[:, :nv], b[:, :nv], b[:, nv:]])
-            bias, acc, b_full = d.qfrc_bias, np.zeros(nv), b.dot
+            bias, acc, tmp_v, b_full = d.qfrc_bias, np.zeros(nv), np.zeros(nv), b.dot
+            rows_a, wv_dot, subtract, mul_m = list(a), wv.dot, np.subtract, mujoco.mj_mulM
 
             def tick_full(i: int) -> None:
                 wv_dot(z, tmp_v)
@@ -152,15 +151,39 @@ class ComputedTorque:
 
             return TickKernel(tick_full)
 
-        b_dot = b.dot
+        # The tick's constants folded into one matrix per tick, against y1 = [r; z; 1]:
+        # qacc = [−W_v | A[i]] [z; 1] and u = [B | C[i]] y1, four calls a tick. The matrices
+        # live in blocks of BLOCK ticks whose constant parts are written once; a block's last
+        # columns (A, C) are filled when the loop enters it.
+        y1 = np.zeros(nv + nz + 1)
+        y1[-1] = 1.0
+        head1, tail1, state1 = y1[:nv], y1[nv : nv + nz], y1[nv:]
+        wa = np.empty((BLOCK, nv, nz + 1))
+        wa[:, :, :nz] = -wv
+        bc = np.empty((BLOCK, n, nv + nz + 1))
+        bc[:, :, : nv + nz] = b
+        wa_rows, bc_rows, dot = list(wa), list(bc), np.dot
+        direct = out.flags.c_contiguous and out.dtype == np.float64
+        result = out if direct else np.zeros(n)
+        block = [-1]
+
+        def fill(k: int) -> None:
+            lo = k * BLOCK
+            hi = min(lo + BLOCK, table.rows)
+            wa[: hi - lo, :, nz] = a[lo:hi]
+            bc[: hi - lo, :, -1] = c[lo:hi]
+            block[0] = k
 
         def tick(i: int) -> None:
-            wv_dot(z, tmp_v)
-            subtract(rows_a[i], tmp_v, qacc)  # the live qacc: recomputed by mj_step2
-            rne(m, d, 1, head)
-            tail[:] = z
-            b_dot(y, tmp)
-            add(rows_c[i], tmp, out)
+            k, j = divmod(i, BLOCK)
+            if k != block[0]:
+                fill(k)
+            tail1[:] = z
+            dot(wa_rows[j], state1, qacc)  # the live qacc: recomputed by mj_step2
+            rne(m, d, 1, head1)
+            dot(bc_rows[j], y1, result)
+            if not direct:
+                out[:] = result
 
         return TickKernel(tick)
 

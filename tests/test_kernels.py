@@ -87,6 +87,21 @@ def test_joint_kernels_equal_compute(controller, mode):
 
 
 @pytest.mark.parametrize("mode", ["voltage", "torque"])
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_computed_torque_kernel_across_blocks(robot, mode):
+    """Ticks in several blocks of the kernel's per-tick matrices, out of order: same command."""
+    from trackctl.controllers.computed_torque import BLOCK
+
+    raw = joint_rig({"type": "computed_torque", "wn": 30.0}, mode, robot)
+    raw["sim"]["duration"] = 2.5 * BLOCK * raw["sim"]["timestep"]
+    goal = {"ur5": [0.6, -1.2, 1.2, -1.9, -1.3, 0.5], "panda": [0.4, -0.5, 0.3, -2.0, 0.3, 1.9, 0.4]}[robot]
+    end = raw["sim"]["duration"]
+    raw["trajectory"] = {"type": "quintic", "waypoints": ["home", goal], "times": [0.0, end]}
+    ticks = (0, BLOCK + 3, 57, 2 * BLOCK + 5, BLOCK - 1, BLOCK, 2 * BLOCK + 100)
+    both_paths(simulation(raw), ticks=ticks)
+
+
+@pytest.mark.parametrize("mode", ["voltage", "torque"])
 @pytest.mark.parametrize("scenario", ["ur5_circle_cartesian_decoupled", "panda_line_cartesian_decoupled"])
 def test_cartesian_decoupled_kernel_equals_compute(scenario, mode):
     raw = load_scenario(scenario).to_mapping()

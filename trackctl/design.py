@@ -27,7 +27,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy import linalg, signal
+
+# scipy is imported where it is used: importing scipy.signal takes about a second, which every
+# run (and every sweep worker) would pay through the controllers that use this module.
 
 Poly = tuple[float, ...]
 TF = tuple[Poly, Poly]
@@ -499,6 +501,8 @@ def step_response_figures(tf: TF, *, t_end: float | None = None, band: float = 0
         return StepFigures(nan, nan, nan, nan, nan, nan)
     if t_end is None:
         t_end = 12.0 / float(np.min(-poles.real))
+    from scipy import signal
+
     t = np.linspace(0.0, t_end, 20001)
     _, y = signal.step(signal.lti(tf[0], tf[1]), T=t)
     dc = float(np.polyval(tf[0], 0.0) / np.polyval(tf[1], 0.0))
@@ -647,6 +651,8 @@ class JointLoop:
     ) -> np.ndarray:
         """The loop's response q(t) [rad] to the sampled reference (and τ_d(t)), linear
         interpolation between samples (scipy.signal.lsim)."""
+        from scipy import signal
+
         a, b, c, d = self.state_space()
         u = np.column_stack([q_d, dq_d, ddq_d, np.zeros_like(t) if torque is None else torque])
         _, y, _ = signal.lsim((a, b, c, d), u, t, X0=[q0, dq0, 0.0])
@@ -710,6 +716,8 @@ def sampled_loop(
         big = np.zeros((3, 3))
         big[:2, :2] = a_c
         big[:2, 2:] = b_c
+        from scipy import linalg
+
         e = linalg.expm(big * control_period)
         phi, gamma = e[:2, :2], e[:2, 2]
     else:
