@@ -359,3 +359,14 @@ def test_cli_sweep_summary(tmp_path):
     assert "lowest rms_error" in proc.stdout and "results.parquet" in proc.stdout
     assert proc.stderr == ""  # no progress bar when stderr is not a terminal
     assert os.path.getsize(tmp_path / "out" / "results.parquet") > 0
+
+
+def test_worker_env_is_set_while_starting_and_respects_the_user(monkeypatch):
+    from trackctl.sweep_backends import WORKER_ENV, _worker_env
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")  # the user's choice stays
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    with _worker_env():
+        assert os.environ["MUJOCO_GL"] == WORKER_ENV["MUJOCO_GL"] == "disable"
+        assert os.environ["OMP_NUM_THREADS"] == "3"
+    assert "MUJOCO_GL" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"

@@ -117,20 +117,28 @@ def _worker_main(conn: Connection, job: Job) -> None:
         conn.send(("done", None))
 
 
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+#: Environment of a pool worker, for each variable the user has not set: one BLAS/OpenMP
+#: thread (as Ray does for a 1-CPU task) and no MuJoCo OpenGL context (workers never render;
+#: saves ~60 ms of start-up: mujoco's import then skips GLFW).
+WORKER_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "MUJOCO_GL": "disable",
+}
 
 
 @contextlib.contextmanager
-def _single_threaded_env() -> Iterator[None]:
-    """One BLAS/OpenMP thread per worker (as Ray does for a 1-CPU task), unless the user set one.
+def _worker_env() -> Iterator[None]:
+    """:data:`WORKER_ENV` in the environment a child is started with (removed again here after).
 
     A worker is one process per core already; numpy's OpenBLAS threads on top of it would
-    compete for the same cores. The variables are read when a child loads numpy, so they are
-    set in the environment the child is started with (and removed again in this process).
+    compete for the same cores. The variables are read when a child imports numpy and
+    mujoco, so they are set while it is started.
     """
-    added = [var for var in THREAD_VARS if var not in os.environ]
+    added = [var for var in WORKER_ENV if var not in os.environ]
     for var in added:
-        os.environ[var] = "1"
+        os.environ[var] = WORKER_ENV[var]
     try:
         yield
     finally:
@@ -173,7 +181,7 @@ class LocalPool:
         process = self._ctx.Process(
             target=_worker_main, args=(child, job), daemon=True, name="trackctl-sweep"
         )
-        with _single_threaded_env():
+        with _worker_env():
             process.start()
         child.close()
         worker = _Worker(process, parent)
