@@ -370,3 +370,21 @@ def test_worker_env_is_set_while_starting_and_respects_the_user(monkeypatch):
         assert os.environ["MUJOCO_GL"] == WORKER_ENV["MUJOCO_GL"] == "disable"
         assert os.environ["OMP_NUM_THREADS"] == "3"
     assert "MUJOCO_GL" not in os.environ and os.environ["OMP_NUM_THREADS"] == "3"
+
+
+def test_script_without_main_guard_is_one_clear_error(tmp_path):
+    """Spawned workers re-import a script that calls run_sweep unguarded and die: one message."""
+    script = tmp_path / "unguarded.py"
+    # 600 cases: validating them takes longer than the workers take to die
+    wn, zeta = [10.0 + k for k in range(30)], [0.5 + 0.05 * k for k in range(20)]
+    sweep = {"name": "g", "base": "single_joint_step", "overrides": {"sim.duration": 0.05},
+             "grid": {"controller.wn": wn, "controller.zeta": zeta}}  # fmt: skip
+    script.write_text(
+        "from trackctl.sweep import run_sweep\n"
+        f"run_sweep({sweep!r}, out_dir={str(tmp_path / 'out')!r}, workers=2, progress=False, plots=False)\n",
+        encoding="utf-8",
+    )
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0
+    assert "WorkerStartupError" in proc.stderr and "__name__ == '__main__'" in proc.stderr
+    assert "BrokenPipeError" not in proc.stderr

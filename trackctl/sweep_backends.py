@@ -218,7 +218,9 @@ class LocalPool:
         def dispatch(worker: _Worker) -> None:
             worker.chunk, worker.next = (pending.popleft(), 0) if pending else (None, 0)
             if worker.chunk is not None:
-                worker.conn.send(worker.chunk)
+                # a worker that already died: its pipe reads EOF below and it counts as lost
+                with contextlib.suppress(BrokenPipeError, OSError):
+                    worker.conn.send(worker.chunk)
 
         self.prestart(job, len(cases))
         for worker in list(self._pool):
