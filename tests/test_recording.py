@@ -272,6 +272,179 @@ def test_ee_falls_back_on_the_site_and_handles_divergence(tmp_path: Path, tiny_m
     assert "/events" not in tables
 
 
+def component_columns(path: Path, entities: set[str]) -> dict[tuple[str, str], tuple[Any, ...]]:
+    """(entity, component) -> (static?, arrow type, archetype, component type, rows) for ``entities``.
+
+    ``rows`` are the non-null (time, value) pairs in time order; for static data, only the last row
+    written, (None, value), since it shadows the earlier ones in the viewer.
+    """
+    found: dict[tuple[str, str], tuple[Any, ...]] = {}
+    rows: dict[tuple[str, str], list[tuple[Any, Any]]] = defaultdict(list)
+    for chunk in RrdReader(path).stream():
+        if chunk.entity_path not in entities:
+            continue
+        batch = chunk.to_record_batch()
+        times = batch.column(recording.TIMELINE).cast(pa.int64()).to_pylist() if not chunk.is_static else None
+        for field in batch.schema:
+            meta = field.metadata or {}
+            if meta.get(b"rerun:kind") != b"data":
+                continue
+            key = (chunk.entity_path, meta[b"rerun:component"].decode())
+            archetype, component_type = meta.get(b"rerun:archetype"), meta.get(b"rerun:component_type")
+            found[key] = (chunk.is_static, str(field.type), archetype, component_type)
+            values = batch.column(field.name).to_pylist()
+            if times is None:
+                rows[key] = [(None, values[-1])]
+            else:
+                rows[key] += [(time, v) for time, v in zip(times, values, strict=True) if v is not None]
+    return {key: (*found[key], sorted(rows[key], key=lambda r: r[0] or 0)) for key in found}
+
+
+def packed(rgb: tuple[int, int, int]) -> int:
+    """A colour as rerun stores it: 0xRRGGBBAA, opaque."""
+    r, g, b = rgb
+    return (r << 24) | (g << 16) | (b << 8) | 0xFF
+
+
+def test_every_series_has_every_sample_and_its_style(tiny_file: Path, tiny_model: mujoco.MjModel) -> None:
+    """All columns arrive whole (no decimation), each with the static legend name, colour and width."""
+    t, columns, _ = tiny_run(tiny_model)
+    tables = read_recording(tiny_file)
+    shoulder, elbow = recording.PALETTE[0], recording.PALETTE[1]
+    expected = {  # column -> (entity, name, colour or None, width)
+        "q/shoulder": ("/joints/shoulder/q", "q", shoulder, 2.0),
+        "q_des/elbow": ("/joints/elbow/q_des", "q_des", recording._DESIRED_COLOR, 1.0),
+        "err/elbow": ("/joints/elbow/err", "elbow", elbow, 1.5),
+        "current/elbow": ("/joints/elbow/current", "current", elbow, 2.0),
+        "ee/y": ("/signals/ee/y", "ee/y", None, 1.5),
+        "solver/iterations": ("/signals/solver/iterations", "solver/iterations", None, 1.5),
+    }
+    for key, values in columns.items():
+        signal, _, joint = key.partition("/")
+        entity = f"/joints/{joint}/{signal}" if joint in JOINTS else f"/signals/{key}"
+        times, logged = scalars_of(tables[entity])
+        np.testing.assert_allclose(times, t, atol=1e-9, err_msg=key)
+        np.testing.assert_array_equal(logged, values, err_msg=key)
+        assert len(non_null(tables[entity], "SeriesLines:names")) == 1, key
+    styles = component_columns(tiny_file, {entity for entity, *_ in expected.values()})
+    for entity, name, color, width in expected.values():
+        static, *_, rows = styles[(entity, "SeriesLines:names")]
+        assert static and rows == [(None, [name])]
+        assert styles[(entity, "SeriesLines:widths")][-1] == [(None, [width])]
+        if color is None:  # rerun picks one
+            assert (entity, "SeriesLines:colors") not in styles
+        else:
+            assert styles[(entity, "SeriesLines:colors")][-1] == [(None, [packed(color)])]
+
+
+# A link with a capsule; below it a flange with only a site, a body with only a collision geom
+# (group 3, not shown), and one with a fully transparent geom.
+BARE_BODIES_XML = """
+<mujoco>
+  <worldbody>
+    <body name="link">
+      <joint name="j" axis="0 0 1"/>
+      <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.03"/>
+      <body name="flange" pos="0 0 0.3"><site name="ee"/></body>
+      <body name="collision" pos="0 0 0.3"><geom type="sphere" size="0.05" group="3"/></body>
+      <body name="clear" pos="0 0 0.3"><geom type="sphere" size="0.05" rgba="1 1 1 0"/></body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_bodies_without_drawn_geoms_get_no_pose(tmp_path: Path) -> None:
+    """Only bodies with something to draw carry a Transform3D (a bare one draws nothing)."""
+    model = mujoco.MjModel.from_xml_string(BARE_BODIES_XML)
+    n = 30
+    t = np.arange(n) * 1e-3
+    q = np.linspace(0.0, 1.0, n)[:, None]
+    path = tmp_path / "bare.rrd"
+    write_recording(
+        path, recording_name="bare", model=model, times=t, columns={"q/j": q[:, 0]}, joint_names=["j"], qpos=q
+    )
+    tables = read_recording(path)
+    assert len(non_null(tables["/world/bodies/link"], "Transform3D:translation")) == n
+    bodies = {e for e in tables if e.startswith("/world/bodies/")}
+    assert bodies == {"/world/bodies/link", "/world/bodies/link/geom_0"}
+    assert "/world/bodies/<body>" in ENTITY_PATHS and "drawn geom" in ENTITY_PATHS["/world/bodies/<body>"]
+    assert len(non_null(tables["/world/ee"], "Points3D:positions")) == n  # the site still gives the ee
+
+
+def test_batched_chunks_match_rerun_s_own_logging(tmp_path: Path, tiny_model: mujoco.MjModel) -> None:
+    """The record batches give the same components (types, descriptors, values) as log/send_columns."""
+    t, columns, q = tiny_run(tiny_model, n=40)
+    ours = tmp_path / "ours.rrd"
+    write_recording(
+        ours, recording_name="eq", model=tiny_model, times=t, columns=columns, joint_names=JOINTS, qpos=q
+    )
+    data = mujoco.MjData(tiny_model)
+    fore = tiny_model.body("fore").id
+    xpos, xquat = np.empty((len(t), 3)), np.empty((len(t), 4))
+    for row in range(len(t)):
+        data.qpos[:] = q[row]
+        mujoco.mj_kinematics(tiny_model, data)
+        xpos[row], xquat[row] = data.xpos[fore], data.xquat[fore][[1, 2, 3, 0]]
+    ee = np.stack([columns[f"ee/{axis}"] for axis in "xyz"], axis=1)
+    box = recording._geom_shape(tiny_model, 1, recording._geom_rgba(tiny_model, 1))
+    assert box is not None
+
+    reference = tmp_path / "reference.rrd"
+    rec = rr.RecordingStream("eq")
+    rec.save(reference)
+    index = [rr.TimeColumn(recording.TIMELINE, duration=t)]
+    rec.send_columns("/joints/elbow/q", indexes=index, columns=rr.Scalars.columns(scalars=columns["q/elbow"]))
+    q_style = rr.SeriesLines(names="q", colors=recording.PALETTE[1], widths=2.0)
+    rec.log("/joints/elbow/q", q_style, static=True)
+    rec.log("/signals/ee/x", rr.SeriesLines(names="ee/x", widths=1.5), static=True)
+    rec.send_columns("/signals/ee/x", indexes=index, columns=rr.Scalars.columns(scalars=columns["ee/x"]))
+    pose = rr.Transform3D.columns(translation=xpos, quaternion=xquat)
+    rec.send_columns("/world/bodies/fore", indexes=index, columns=pose)
+    rec.send_columns("/world/ee", indexes=index, columns=rr.Points3D.columns(positions=ee))
+    ee_style = rr.Points3D.from_fields(radii=rr.Radius.ui_points(6.0), colors=recording._EE_COLOR)
+    rec.log("/world/ee", ee_style, static=True)
+    unrotated = rr.Quaternion(xyzw=[0, 0, 0, 1])
+    geom_pose = rr.Transform3D(translation=tiny_model.geom_pos[1], quaternion=unrotated)
+    rec.log("/world/bodies/upper_arm/geom_1", geom_pose, box, static=True)
+    rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.flush()
+    rec.disconnect()
+
+    entities = {
+        "/joints/elbow/q",
+        "/signals/ee/x",
+        "/world/bodies/fore",
+        "/world/ee",
+        "/world/bodies/upper_arm/geom_1",
+        "/world",
+    }
+    expected = component_columns(reference, entities)
+    assert len(expected) >= 15
+    assert component_columns(ours, entities) == expected
+
+
+def test_series_styles_can_be_replaced(tmp_path: Path, tiny_model: mujoco.MjModel) -> None:
+    """log_series_styles after log_run wins over the run's own styles (as compare's per-run colours)."""
+    t, columns, q = tiny_run(tiny_model, n=10)
+    path = tmp_path / "restyled.rrd"
+    rec = rr.RecordingStream("restyled")
+    rec.save(path)
+    logged = recording.log_run(
+        rec, model=tiny_model, times=t, columns=columns, joint_names=JOINTS, qpos=q, root="/run a"
+    )
+    assert logged.joint_path("elbow", "q") == "/run_a/joints/elbow/q"
+    styles = {e: recording.SeriesStyle("run a", (10, 20, 30), 1.8) for e in logged.series}
+    recording.log_series_styles(rec, styles)
+    rec.flush()
+    rec.disconnect()
+    found = component_columns(path, {"/run_a/joints/elbow/q", "/run_a/signals/ee/x"})
+    for entity in ("/run_a/joints/elbow/q", "/run_a/signals/ee/x"):
+        assert found[(entity, "SeriesLines:names")][-1] == [(None, ["run a"])]
+        assert found[(entity, "SeriesLines:colors")][-1] == [(None, [packed((10, 20, 30))])]
+        assert found[(entity, "SeriesLines:widths")][-1] == [(None, [pytest.approx(1.8)])]
+
+
 def test_two_writes_in_one_process_stay_separate(tmp_path: Path, tiny_model: mujoco.MjModel) -> None:
     """Each call writes its own file; the global recording is left alone."""
     t, columns, q = tiny_run(tiny_model, n=20)

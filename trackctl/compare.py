@@ -326,16 +326,17 @@ def write_merged_recording(runs: Sequence[RunData], path: Path) -> Path:
 
 def _restyle(rec: Any, run: RunData, series: Mapping[str, str]) -> None:
     """One colour per run and the run's label in the legends (replaces the per-joint styles)."""
-    import rerun as rr
+    from trackctl.recording import SeriesStyle, log_series_styles
 
-    faded = tuple(int(c + (255 - c) * 0.55) for c in run.color)
+    r, g, b = (int(c + (255 - c) * 0.55) for c in run.color)
+    styles: dict[str, SeriesStyle] = {}
     for entity, key in series.items():
         signal = key.partition("/")[0]
         if signal.endswith("_des"):
-            style = rr.SeriesLines(names=f"{signal} {run.label}", colors=faded, widths=1.0)
+            styles[entity] = SeriesStyle(f"{signal} {run.label}", (r, g, b), 1.0)
         else:
-            style = rr.SeriesLines(names=run.label, colors=run.color, widths=1.8)
-        rec.log(entity, style, static=True)
+            styles[entity] = SeriesStyle(run.label, run.color, 1.8)
+    log_series_styles(rec, styles)
 
 
 def _blueprint(runs: Sequence[RunData], logged: Sequence[Any]) -> Any:

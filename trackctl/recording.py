@@ -1,8 +1,10 @@
 """Rerun recordings of a simulation run: writing the ``.rrd`` file and opening it in the viewer.
 
-A run is logged once, at its end, in columns (``send_columns``): one call per entity, whatever
-the number of samples. The file carries a blueprint laid out for trajectory tracking, so that
-opening it shows the arm in 3D next to q vs q_des, tracking error, voltage and current plots.
+A run is logged once, at its end, in columns: one Arrow record batch holds every entity's
+static data and one more every time series and body pose (``send_record_batch``; rerun makes
+it one chunk per entity), so the Python cost barely grows with the number of series and
+bodies. The file carries a blueprint laid out for trajectory tracking, so that opening it
+shows the arm in 3D next to q vs q_des, tracking error, voltage and current plots.
 
 The entity layout is described by :data:`ENTITY_PATHS`; other code (and the tests) rely on it.
 """
@@ -23,6 +25,7 @@ from typing import Final, TypeVar
 import mujoco
 import numpy as np
 import numpy.typing as npt
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -31,9 +34,11 @@ __all__ = [
     "JOINT_SIGNALS",
     "TIMELINE",
     "LoggedRun",
+    "SeriesStyle",
     "application_id",
     "body_entity_names",
     "log_run",
+    "log_series_styles",
     "open_viewer",
     "sanitize_entity_part",
     "write_recording",
@@ -57,7 +62,10 @@ ENTITY_PATHS: Final[Mapping[str, str]] = MappingProxyType(
         "/world/ee": "Points3D over sim_time: the end-effector position (columns ee/x, ee/y, ee/z)",
         "/world/ee_des": "Points3D over sim_time: the desired end-effector position (ee_des/*), if present",
         "/world/ee_path": "static LineStrips3D: the whole ee trail (and the desired one, if present)",
-        "/world/bodies/<body>": "Transform3D over sim_time: the body's world pose, from mj_kinematics",
+        "/world/bodies/<body>": (
+            "Transform3D over sim_time: the body's world pose, from mj_kinematics; only bodies "
+            "with a drawn geom (a bare transform shows nothing)"
+        ),
         "/world/bodies/<body>/geom_<i>": (
             "static: geom i's local pose (Transform3D) and shape (Mesh3D, Boxes3D, Ellipsoids3D, "
             "Capsules3D or Cylinders3D); planes, height fields and SDFs are not drawn"
@@ -263,10 +271,18 @@ def _log_run(
     root: str,
     poses: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> LoggedRun:
-    """Log series, world and events of validated arrays under ``root``."""
+    """Log series, world and events of validated arrays under ``root``.
+
+    Everything static goes out in one record batch, and everything over ``sim_time`` in one more per
+    distinct set of samples (one in all, unless the run diverged): rerun splits each batch into
+    the same per-entity chunks that one ``log``/``send_columns`` call per entity would give.
+    """
     joints = _JointLayout.build(model, joint_names)
-    series_entities = _log_series(rec, rr.TimeColumn(TIMELINE, duration=t), series, joints, root)
-    eye = _log_world(rec, model, t, q, series, root, poses)
+    static, timeline = _Columns(), _Timeline(t)
+    series_entities = _add_series(static, timeline.rows(), series, joints, root)
+    eye = _add_world(static, timeline, model, q, series, root, poses)
+    timeline.send(rec)
+    static.send(rec)
     if events:
         _log_events(rec, events, root)
     return LoggedRun(root, series_entities, eye, bool(events), joints)
@@ -303,6 +319,131 @@ def _viewer_command() -> list[str]:
         return [str(beside)]
     found = shutil.which("rerun")
     return [found] if found else [sys.executable, "-m", "rerun"]
+
+
+_ONE_ROW: Final = pa.array([0, 1], pa.int32())  # list offsets of one row holding one instance
+
+
+class _Columns:
+    """Component columns of many entities, sent to rerun as ONE record batch (static, or over one index).
+
+    :meth:`rerun.RecordingStream.send_record_batch` splits the batch into one chunk per entity, the
+    chunks that one ``send_columns`` call (temporal) or ``log(..., static=True)`` call (static) per
+    entity would give, but at the cost of a single Python call: per-entity calls made Python overhead
+    the bulk of writing a recording. The arrays come from rerun's own component batches, so their
+    encoding (float32 positions, packed RGBA colours...) is rerun's.
+    """
+
+    def __init__(self, index: rr.TimeColumn | None = None) -> None:
+        """Static columns (one row per entity), or columns with one row per value of ``index``."""
+        self._index = index
+        self._names: set[str] = set()
+        self._fields: list[pa.Field] = []
+        self._arrays: list[pa.Array] = []
+        self._offsets: pa.Array | None = None
+        if index is not None:
+            times = index.as_arrow_array()
+            self._fields.append(pa.field(index.timeline_name(), times.type))
+            self._arrays.append(times)
+            self._offsets = pa.array(np.arange(len(times) + 1, dtype=np.int32))
+
+    def add(self, entity: str, descriptor: rr.ComponentDescriptor, values: pa.Array) -> None:
+        """Add a component of ``entity``: one instance per index row, or (static) ``values`` as one row."""
+        offsets = self._offsets
+        if offsets is None:
+            offsets = _ONE_ROW if len(values) == 1 else pa.array([0, len(values)], pa.int32())
+        column = pa.ListArray.from_arrays(offsets, values)
+        metadata = {
+            "rerun:kind": "data",
+            "rerun:entity_path": entity,
+            "rerun:component": descriptor.component,
+        }
+        if descriptor.archetype is not None:
+            metadata["rerun:archetype"] = descriptor.archetype
+        if descriptor.component_type is not None:
+            metadata["rerun:component_type"] = descriptor.component_type
+        name = f"{entity}:{descriptor.component}"
+        if name in self._names:
+            raise ValueError(f"component {descriptor.component} of {entity} added twice")
+        self._names.add(name)
+        self._fields.append(pa.field(name, column.type, metadata=metadata))
+        self._arrays.append(column)
+
+    def add_archetypes(self, entity: str, *archetypes: rr.AsComponents) -> None:
+        """Add every component of ``archetypes`` (as ``rec.log(entity, *archetypes)`` would log them)."""
+        for archetype in archetypes:
+            for batch in archetype.as_component_batches():
+                self.add(entity, batch.component_descriptor(), batch.as_arrow_array())
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        """Send the columns as one record batch (nothing if there are no components or no rows)."""
+        if not self._names:
+            return
+        batch = pa.RecordBatch.from_arrays(self._arrays, schema=pa.schema(self._fields))
+        if batch.num_rows == 0:
+            return
+        rec.send_record_batch(batch, index=None if self._index is None else self._index.timeline_name())
+
+
+class _Timeline:
+    """The temporal columns of a run over ``sim_time``: one :class:`_Columns` per set of samples used.
+
+    Series use every sample; body poses and end-effector points leave out non-finite rows, which
+    (but for a diverged run) are none, so that everything usually shares one batch.
+    """
+
+    def __init__(self, t: np.ndarray) -> None:
+        self._t = t
+        self._batches: list[tuple[np.ndarray | None, _Columns]] = []
+
+    def rows(self, mask: np.ndarray | None = None) -> _Columns:
+        """The columns indexed by the samples where ``mask`` holds (every sample if None)."""
+        if mask is not None and mask.all():
+            mask = None
+        for kept, columns in self._batches:
+            if kept is mask or (kept is not None and mask is not None and np.array_equal(kept, mask)):
+                return columns
+        columns = _Columns(rr.TimeColumn(TIMELINE, duration=self._t if mask is None else self._t[mask]))
+        self._batches.append((mask, columns))
+        return columns
+
+    def send(self, rec: rr.RecordingStream) -> None:
+        """Send every batch."""
+        for _, columns in self._batches:
+            columns.send(rec)
+
+
+@dataclass(frozen=True)
+class SeriesStyle:
+    """How a time series is drawn: its legend name, colour (rerun's default if None) and line width."""
+
+    name: str
+    color: tuple[int, int, int] | None
+    width: float
+
+
+def log_series_styles(rec: rr.RecordingStream, styles: Mapping[str, SeriesStyle]) -> None:
+    """Log static ``SeriesLines`` styles (entity path -> style) in one call; they replace earlier ones."""
+    static = _Columns()
+    _add_series_styles(static, styles)
+    static.send(rec)
+
+
+def _add_series_styles(static: _Columns, styles: Mapping[str, SeriesStyle]) -> None:
+    """Add the ``SeriesLines`` of many entities, converted by rerun in one batch per component."""
+    if not styles:
+        return
+    entities = list(styles)
+    names = rr.components.NameBatch([s.name for s in styles.values()]).as_arrow_array()
+    widths = rr.components.StrokeWidthBatch([s.width for s in styles.values()]).as_arrow_array()
+    for k, entity in enumerate(entities):
+        static.add(entity, rr.SeriesLines.descriptor_names(), names.slice(k, 1))
+        static.add(entity, rr.SeriesLines.descriptor_widths(), widths.slice(k, 1))
+    colored = {e: s.color for e, s in styles.items() if s.color is not None}
+    if colored:
+        colors = rr.components.ColorBatch(list(colored.values())).as_arrow_array()
+        for k, entity in enumerate(colored):
+            static.add(entity, rr.SeriesLines.descriptor_colors(), colors.slice(k, 1))
 
 
 def _as_series(key: str, value: npt.ArrayLike, n: int) -> np.ndarray:
@@ -368,63 +509,64 @@ def _series_entity(key: str, joints: Mapping[str, _Joint], root: str = "") -> tu
     return f"{root}/signals/" + "/".join(parts or ["unnamed"]), None, ""
 
 
-def _log_series(
-    rec: rr.RecordingStream,
-    index: rr.TimeColumn,
+def _add_series(
+    static: _Columns,
+    temporal: _Columns,
     series: Mapping[str, np.ndarray],
     layout: _JointLayout,
     root: str = "",
 ) -> dict[str, str]:
-    """Log every column as Scalars (one ``send_columns`` each); return entity path -> column key."""
+    """Add every column as Scalars (and its static SeriesLines style); return entity path -> column key."""
     joints = layout.by_name()
     entities: dict[str, str] = {}
+    styles: dict[str, SeriesStyle] = {}
+    scalars = rr.Scalars.descriptor_scalars()
     for key, values in series.items():
         entity, joint, signal = _series_entity(key, joints, root)
         if entity in entities:
             raise ValueError(f"columns {entities[entity]!r} and {key!r} map to the same entity {entity}")
         entities[entity] = key
-        rec.send_columns(entity, indexes=[index], columns=rr.Scalars.columns(scalars=values))
+        temporal.add(entity, scalars, rr.components.ScalarBatch(values).as_arrow_array())
         if joint is None:
-            style = rr.SeriesLines(names=key, widths=1.5)
+            styles[entity] = SeriesStyle(key, None, 1.5)
         elif signal.endswith("_des"):
-            style = rr.SeriesLines(names=signal, colors=_DESIRED_COLOR, widths=1.0)
+            styles[entity] = SeriesStyle(signal, _DESIRED_COLOR, 1.0)
         elif signal == "err":
-            style = rr.SeriesLines(names=joint.name, colors=joint.color, widths=1.5)
+            styles[entity] = SeriesStyle(joint.name, joint.color, 1.5)
         else:
-            style = rr.SeriesLines(names=signal, colors=joint.color, widths=2.0)
-        rec.log(entity, style, static=True)
+            styles[entity] = SeriesStyle(signal, joint.color, 2.0)
+    _add_series_styles(static, styles)
     return entities
 
 
-def _log_world(
-    rec: rr.RecordingStream,
+def _add_world(
+    static: _Columns,
+    timeline: _Timeline,
     model: mujoco.MjModel,
-    t: np.ndarray,
     qpos: np.ndarray,
     series: Mapping[str, np.ndarray],
     root: str = "",
     poses: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> rrb.EyeControls3D:
-    """Log the arm's geometry, body poses and end-effector path; return a camera that frames them."""
-    rec.log(f"{root}/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    """Add the arm's geometry, body poses and end-effector path; return a camera that frames them."""
+    static.add_archetypes(f"{root}/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP)
     bodies = body_entity_names(model)
-    _log_geoms(rec, model, bodies, root)
+    drawn = _add_geoms(static, model, bodies, root)
 
     ok = np.all(np.isfinite(qpos), axis=1)
     site_xpos: np.ndarray | None = None
     if poses is None:
         xpos, xquat, site_xpos = _forward_kinematics(model, qpos[ok])
     else:
-        xpos, xquat = poses[0][ok], poses[1][ok]
-    index = rr.TimeColumn(TIMELINE, duration=t[ok])
-    for body_id in range(1, model.nbody):
-        rec.send_columns(
-            f"{root}/world/bodies/{bodies[body_id]}",
-            indexes=[index],
-            columns=rr.Transform3D.columns(
-                translation=xpos[:, body_id], quaternion=xquat[:, body_id][:, [1, 2, 3, 0]]
-            ),
-        )
+        xpos, xquat = poses if ok.all() else (poses[0][ok], poses[1][ok])
+    # Only bodies with a drawn geom get a pose: a bare transform draws nothing in the 3D view.
+    moving = timeline.rows(ok)
+    translation, quaternion = rr.Transform3D.descriptor_translation(), rr.Transform3D.descriptor_quaternion()
+    for body_id in sorted(drawn - {0}):  # the world body never moves
+        entity = f"{root}/world/bodies/{bodies[body_id]}"
+        moving.add(entity, translation, rr.components.Translation3DBatch(xpos[:, body_id]).as_arrow_array())
+        xyzw = xquat[:, body_id][:, [1, 2, 3, 0]]
+        moving.add(entity, quaternion, rr.components.RotationQuatBatch(xyzw).as_arrow_array())
 
     ee = _xyz(series, "ee")
     if ee is None:  # fall back on the model's ``ee`` site
@@ -432,29 +574,26 @@ def _log_world(
         if site >= 0:
             if site_xpos is None:
                 site_xpos = _forward_kinematics(model, qpos[ok])[2]
-            ee = np.full((t.shape[0], 3), np.nan)
+            ee = np.full((qpos.shape[0], 3), np.nan)
             ee[ok] = site_xpos[:, site]
     ee_des = _xyz(series, "ee_des")
     strips: list[np.ndarray] = []
     colors: list[tuple[int, int, int]] = []
+    positions = rr.Points3D.descriptor_positions()
     for name, points, color in (("ee", ee, _EE_COLOR), ("ee_des", ee_des, _EE_DES_COLOR)):
         entity = f"{root}/world/{name}"
         if points is None:
             continue
         finite = np.all(np.isfinite(points), axis=1)
-        rec.log(entity, rr.Points3D.from_fields(radii=rr.Radius.ui_points(6.0), colors=color), static=True)
-        rec.send_columns(
-            entity,
-            indexes=[rr.TimeColumn(TIMELINE, duration=t[finite])],
-            columns=rr.Points3D.columns(positions=points[finite]),
+        static.add_archetypes(entity, rr.Points3D.from_fields(radii=rr.Radius.ui_points(6.0), colors=color))
+        timeline.rows(finite).add(
+            entity, positions, rr.components.Position3DBatch(points[finite]).as_arrow_array()
         )
         strips.append(points[finite])
         colors.append(color)
     if strips:
-        rec.log(
-            f"{root}/world/ee_path",
-            rr.LineStrips3D(strips, colors=colors, radii=rr.Radius.ui_points(1.5)),
-            static=True,
+        static.add_archetypes(
+            f"{root}/world/ee_path", rr.LineStrips3D(strips, colors=colors, radii=rr.Radius.ui_points(1.5))
         )
     return _eye(model, [xpos[:, 1:], *strips])
 
@@ -464,8 +603,9 @@ def _eye(model: mujoco.MjModel, points: Sequence[np.ndarray]) -> rrb.EyeControls
     clouds = [p for p in points if p.size]
     extent = float(model.stat.extent)
     if clouds:
-        lo = np.min([c.min(axis=tuple(range(c.ndim - 1))) for c in clouds], axis=0)
-        hi = np.max([c.max(axis=tuple(range(c.ndim - 1))) for c in clouds], axis=0)
+        # Per coordinate: numpy reduces a (..., 3) array over its leading axes slowly (3-long inner loops).
+        lo = np.min([[c[..., k].min() for k in range(3)] for c in clouds], axis=0)
+        hi = np.max([[c[..., k].max() for k in range(3)] for c in clouds], axis=0)
         flat = np.isin(model.geom_type, [mujoco.mjtGeom.mjGEOM_PLANE, mujoco.mjtGeom.mjGEOM_HFIELD])
         margin = float(np.max(model.geom_rbound[~flat], initial=0.0))
         center, radius = (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0 + margin
@@ -503,8 +643,13 @@ def _forward_kinematics(model: mujoco.MjModel, qpos: np.ndarray) -> tuple[np.nda
     return xpos, xquat, site_xpos
 
 
-def _log_geoms(rec: rr.RecordingStream, model: mujoco.MjModel, bodies: Sequence[str], root: str = "") -> None:
-    """Log every drawable geom once (static) under its body, with its local pose and colour."""
+def _add_geoms(static: _Columns, model: mujoco.MjModel, bodies: Sequence[str], root: str = "") -> set[int]:
+    """Add every drawable geom (static) under its body, with its local pose and colour.
+
+    Returns:
+        The ids of the bodies with a drawn geom.
+    """
+    drawn: set[int] = set()
     groups = np.asarray(model.geom_group)
     visible = groups < _VISIBLE_GEOM_GROUPS
     if not visible.any():  # a model with only "hidden" groups: show them all rather than nothing
@@ -518,14 +663,15 @@ def _log_geoms(rec: rr.RecordingStream, model: mujoco.MjModel, bodies: Sequence[
         shape = _geom_shape(model, geom_id, rgba)
         if shape is None:
             continue
-        entity = f"{root}/world/bodies/{bodies[model.geom_bodyid[geom_id]]}/geom_{geom_id}"
+        body_id = int(model.geom_bodyid[geom_id])
+        drawn.add(body_id)
         w, x, y, z = model.geom_quat[geom_id]
-        rec.log(
-            entity,
+        static.add_archetypes(
+            f"{root}/world/bodies/{bodies[body_id]}/geom_{geom_id}",
             rr.Transform3D(translation=model.geom_pos[geom_id], quaternion=rr.Quaternion(xyzw=[x, y, z, w])),
             shape,
-            static=True,
         )
+    return drawn
 
 
 def _geom_rgba(model: mujoco.MjModel, geom_id: int) -> np.ndarray:
