@@ -36,12 +36,11 @@ import mujoco
 import numpy as np
 
 from trackctl.config import check_keys, join, read_wn_zeta, require_mapping, to_vector
-from trackctl.controller import ControllerContext, Reference, State, TickInputs, TickKernel
+from trackctl.controller import ControllerContext, Reference, State, TickInputs, TickKernel, TickRows
 from trackctl.dynamics_model import DriveMap, DynamicsModel, model_from_params
 from trackctl.errors import ConfigError
 
 PATH = "controller"
-BLOCK = 256  # ticks per block of per-tick matrices (see ``ComputedTorque.bind``)
 
 
 @dataclass(frozen=True)
@@ -151,33 +150,21 @@ class ComputedTorque:
 
             return TickKernel(tick_full)
 
-        # The tick's constants folded into one matrix per tick, against y1 = [r; z; 1]:
-        # qacc = [−W_v | A[i]] [z; 1] and u = [B | C[i]] y1, four calls a tick. The matrices
-        # live in blocks of BLOCK ticks whose constant parts are written once; a block's last
-        # columns (A, C) are filled when the loop enters it.
+        # The reference terms folded into per-tick matrices (TickRows), against y1 = [r; z; 1]:
+        # qacc = [−W_v | A[i]] [z; 1] and u = [B | C[i]] y1, four calls a tick.
         y1 = np.zeros(nv + nz + 1)
         y1[-1] = 1.0
         head1, tail1, state1 = y1[:nv], y1[nv : nv + nz], y1[nv:]
-        wa = np.empty((BLOCK, nv, nz + 1))
-        wa[:, :, :nz] = -wv
-        bc = np.empty((BLOCK, n, nv + nz + 1))
-        bc[:, :, : nv + nz] = b
-        wa_rows, bc_rows, dot = list(wa), list(bc), np.dot
+        acc_rows, cmd_rows = TickRows(-wv, a), TickRows(b, c)
+        wa_rows, bc_rows, dot, block = acc_rows.rows, cmd_rows.rows, np.dot, TickRows.BLOCK
         direct = out.flags.c_contiguous and out.dtype == np.float64
         result = out if direct else np.zeros(n)
-        block = [-1]
-
-        def fill(k: int) -> None:
-            lo = k * BLOCK
-            hi = min(lo + BLOCK, table.rows)
-            wa[: hi - lo, :, nz] = a[lo:hi]
-            bc[: hi - lo, :, -1] = c[lo:hi]
-            block[0] = k
 
         def tick(i: int) -> None:
-            k, j = divmod(i, BLOCK)
-            if k != block[0]:
-                fill(k)
+            k, j = divmod(i, block)
+            if k != acc_rows.block:
+                acc_rows.fill(k)
+                cmd_rows.fill(k)
             tail1[:] = z
             dot(wa_rows[j], state1, qacc)  # the live qacc: recomputed by mj_step2
             rne(m, d, 1, head1)

@@ -50,7 +50,7 @@ import mujoco
 import numpy as np
 
 from trackctl.config import join, parse_dataclass, to_str
-from trackctl.controller import ControllerContext, Reference, State, TickInputs, TickKernel
+from trackctl.controller import ControllerContext, Reference, State, TickInputs, TickKernel, TickRows
 from trackctl.controllers.pd import (
     PD,
     PDGains,
@@ -195,34 +195,41 @@ class PDGravity:
         return self._measured_kernel(w, f, inputs)
 
     def _measured_kernel(self, w: np.ndarray, f: np.ndarray, inputs: TickInputs) -> TickKernel:
-        """u_i = F[i] + B y, y = [MuJoCo's term; z]: τ_com enters through the product with B."""
+        """u_i = [B | F[i]] [y; 1], y = [MuJoCo's term; z]: τ_com enters through the product with B."""
         m, d = self._context.model, self._context.data
         dofs = np.asarray(self._context.joint_dofs)
         gain = self.drive.torque_gain
         n, nv, nz = len(dofs), m.nv, inputs.z.shape[0]
         rows = np.arange(n)
-        z, out, tmp = inputs.z, inputs.command, np.zeros(n)
-        rows_f = list(f)
-        add = np.add
+        # u_i = [B | F[i]] [y; 1] (TickRows): one product a tick for the law's affine part
+        z, out, dot, block = inputs.z, inputs.command, np.dot, TickRows.BLOCK
+        direct = out.flags.c_contiguous and out.dtype == np.float64
+        result = out if direct else np.zeros(n)
         if self._coriolis:  # τ_com = h + G = the step's qfrc_bias
-            y = np.zeros(nv + nz)
+            y = np.zeros(nv + nz + 1)
+            y[-1] = 1.0
             b = np.zeros((n, nv + nz))
             b[rows, dofs] = gain
             b[:, nv:] = -w
-            head, tail, bias = y[:nv], y[nv:], d.qfrc_bias
-
-            b_dot = b.dot
+            head, tail, bias = y[:nv], y[nv : nv + nz], d.qfrc_bias
+            law = TickRows(b, f)
+            law_rows = law.rows
 
             def tick_bias(i: int) -> None:
+                k, j = divmod(i, block)
+                if k != law.block:
+                    law.fill(k)
                 head[:] = bias
                 tail[:] = z
-                b_dot(y, tmp)
-                add(rows_f[i], tmp, out)
+                dot(law_rows[j], y, result)
+                if not direct:
+                    out[:] = result
 
             return TickKernel(tick_bias)
         # G = −Σ m_b J_bᵀ g = −M J_cᵀ g (J_c: Jacobian of the whole arm's centre of mass)
-        y = np.zeros(3 * nv + nz)
-        jac, tail = y[: 3 * nv].reshape(3, nv), y[3 * nv :]
+        y = np.zeros(3 * nv + nz + 1)
+        y[-1] = 1.0
+        jac, tail = y[: 3 * nv].reshape(3, nv), y[3 * nv : 3 * nv + nz]
         b = np.zeros((n, 3 * nv + nz))
         b[:, 3 * nv :] = -w
         gravity = np.asarray(m.opt.gravity, dtype=float)
@@ -234,16 +241,22 @@ class PDGravity:
                 b[rows, k * nv + dofs] = -mass[0] * gravity[k] * gain
 
         weights()
-        jac_subtree_com, b_dot = mujoco.mj_jacSubtreeCom, b.dot
+        law = TickRows(b, f)
+        law_rows, jac_subtree_com = law.rows, mujoco.mj_jacSubtreeCom
 
         def tick_gravity(i: int) -> None:
+            k, j = divmod(i, block)
             if subtree_mass[0] != mass[0]:
                 mass[0] = float(subtree_mass[0])
                 weights()
+                law.set_constant(b)
+            if k != law.block:
+                law.fill(k)
             jac_subtree_com(m, d, jac, 0)
             tail[:] = z
-            b_dot(y, tmp)
-            add(rows_f[i], tmp, out)
+            dot(law_rows[j], y, result)
+            if not direct:
+                out[:] = result
 
         return TickKernel(tick_gravity)
 

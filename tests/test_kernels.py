@@ -8,7 +8,7 @@ import pytest
 
 from trackctl import run_scenario
 from trackctl.arena import ArenaRows, arena_view
-from trackctl.controller import Reference, State
+from trackctl.controller import Reference, State, TickRows
 from trackctl.run import make_controller
 from trackctl.scenario import build_robot, load_scenario
 from trackctl.sim import Simulation
@@ -88,17 +88,40 @@ def test_joint_kernels_equal_compute(controller, mode):
 
 @pytest.mark.parametrize("mode", ["voltage", "torque"])
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
-def test_computed_torque_kernel_across_blocks(robot, mode):
-    """Ticks in several blocks of the kernel's per-tick matrices, out of order: same command."""
-    from trackctl.controllers.computed_torque import BLOCK
-
-    raw = joint_rig({"type": "computed_torque", "wn": 30.0}, mode, robot)
-    raw["sim"]["duration"] = 2.5 * BLOCK * raw["sim"]["timestep"]
+@pytest.mark.parametrize(
+    "controller",
+    [
+        {"type": "computed_torque", "wn": 30.0},
+        {"type": "pd_gravity", "wn": 30.0},
+        {"type": "pd_gravity", "wn": 30.0, "compensate": "gravity_coriolis"},
+    ],
+    ids=lambda c: "-".join(str(v) for v in c.values()),
+)
+def test_kernels_across_blocks_of_tick_rows(controller, robot, mode):
+    """Ticks in several blocks of the kernels' per-tick matrices (TickRows), out of order: same command."""
+    block = TickRows.BLOCK
+    raw = joint_rig(controller, mode, robot)
+    raw["sim"]["duration"] = 2.5 * block * raw["sim"]["timestep"]
     goal = {"ur5": [0.6, -1.2, 1.2, -1.9, -1.3, 0.5], "panda": [0.4, -0.5, 0.3, -2.0, 0.3, 1.9, 0.4]}[robot]
     end = raw["sim"]["duration"]
     raw["trajectory"] = {"type": "quintic", "waypoints": ["home", goal], "times": [0.0, end]}
-    ticks = (0, BLOCK + 3, 57, 2 * BLOCK + 5, BLOCK - 1, BLOCK, 2 * BLOCK + 100)
+    ticks = (0, block + 3, 57, 2 * block + 5, block - 1, block, 2 * block + 100)
     both_paths(simulation(raw), ticks=ticks)
+
+
+def test_gravity_kernel_follows_a_payload_picked_up_during_the_run(monkeypatch):
+    """The measured-gravity kernel re-weights when the payload lands: same run as compute()."""
+    raw = joint_rig({"type": "pd_gravity", "wn": 30.0})
+    raw["sim"]["duration"] = 0.4
+    raw["disturbances"] = [{"type": "payload", "mass": 3.0, "at": 0.2}]
+    fast = run_scenario(raw).timeseries
+    from trackctl.controllers.pd_gravity import PDGravity
+
+    monkeypatch.setattr(PDGravity, "bind", lambda self, inputs: None)
+    slow = run_scenario(raw).timeseries
+    for key in ("q/shoulder_lift_joint", "voltage/elbow_joint"):
+        np.testing.assert_allclose(fast[key], slow[key], rtol=1e-9, atol=1e-9)
+    assert not np.allclose(fast["voltage/elbow_joint"][-1], fast["voltage/elbow_joint"][300])
 
 
 @pytest.mark.parametrize("mode", ["voltage", "torque"])

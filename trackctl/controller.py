@@ -175,6 +175,38 @@ class TickKernel:
     ctrl_table: np.ndarray | None = None
 
 
+class TickRows:
+    """The matrices [B | f[i]] of the ticks i of a run, so that B y + f[i] is one product.
+
+    A kernel whose command is u_i = B y + f[i] (f: a per-tick vector, e.g. the reference
+    terms) keeps y1 = [y; 1] and computes u_i = ``rows[j]`` @ y1 for tick i = k·BLOCK + j:
+    one call a tick instead of a product and an addition. The matrices live in one block of
+    :attr:`BLOCK` ticks: B is written once, f's rows for block k go into the last column when
+    the loop enters it (``if k != rows.block: rows.fill(k)``).
+    """
+
+    BLOCK: ClassVar[int] = 256
+
+    def __init__(self, b: np.ndarray, f: np.ndarray) -> None:
+        """``b`` (m, p) the constant part, ``f`` (ticks, m) the per-tick column."""
+        self._f = f
+        self._blocks = np.empty((self.BLOCK, b.shape[0], b.shape[1] + 1))
+        self._blocks[:, :, :-1] = b
+        self.rows = list(self._blocks)  # the block's matrices (views), made once
+        self.block = -1  # the block whose f rows are in place
+
+    def set_constant(self, b: np.ndarray) -> None:
+        """Replace B (same shape), e.g. when a payload changes the model during the run."""
+        self._blocks[:, :, :-1] = b
+
+    def fill(self, k: int) -> None:
+        """Put f's rows of block ``k`` in place."""
+        lo = k * self.BLOCK
+        hi = min(lo + self.BLOCK, self._f.shape[0])
+        self._blocks[: hi - lo, :, -1] = self._f[lo:hi]
+        self.block = k
+
+
 @runtime_checkable
 class Controller(Protocol):
     """Every controller implements this."""
