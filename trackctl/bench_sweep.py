@@ -157,7 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     result = run_sweep(spec, out_dir=out, progress=False, plots=False, **kwargs)
                     times[name].append(time.perf_counter() - start)
                     busy1, mine1 = _cpu_seconds()
-                    others[name].append((busy1 - busy0) - (mine1 - mine0))
+                    others[name].append(max(0.0, (busy1 - busy0) - (mine1 - mine0)))  # clock ticks: never < 0
                     case_walls[name].append(statistics.mean(r["wall_time_s"] for r in result.rows))
                     rows.setdefault(name, list(result.rows))
                     print(f"  repeat {repeat + 1}: {name:<24} {times[name][-1]:7.2f} s  "
