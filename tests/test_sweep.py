@@ -388,3 +388,20 @@ def test_script_without_main_guard_is_one_clear_error(tmp_path):
     assert proc.returncode != 0
     assert "WorkerStartupError" in proc.stderr and "__name__ == '__main__'" in proc.stderr
     assert "BrokenPipeError" not in proc.stderr
+
+
+def test_ray_session_already_up_is_warmed_and_used(tmp_path, monkeypatch):
+    """With Ray already started, prestart warms one worker per CPU; the sweep then runs on it."""
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    from trackctl.sweep import Job, load_sweep
+
+    spec = {"base": BASE, "grid": {"controller.kp": [5.0, 20.0]}}
+    with sweep_backends.RayBackend(None, 2) as backend:
+        backend.start()
+        sweep = load_sweep(spec)
+        backend.prestart(Job(dict(sweep.base), sweep.base_source, None), 2)
+        assert len(backend._warming) == 2
+        ray = backend._ray
+        assert ray.get(backend._warming, timeout=60) == [None, None]  # the warm-up ran without error
+        result = run_sweep(sweep, out_dir=tmp_path / "warm", backend="ray", workers=2, plots=False)
+    assert [r["status"] for r in result.rows] == ["ok", "ok"]

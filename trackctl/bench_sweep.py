@@ -10,7 +10,8 @@ daemons never idle beside the pool's runs); its start-up time is reported on its
 Prints the medians, the speed-up of 2 workers over 1 (target >= 1.8x) and Ray against the
 2-worker pool (target within 15 %), and checks that all three give the same result rows (wall
 times aside). Per run it also reports the CPU time used by anything else on the machine
-(``other CPU``): on a shared or virtual machine, runs with a large value are not comparable.
+(``other CPU``; for the pool, whose workers are the fork server's children, the cases' wall
+time counts as theirs): on a shared or virtual machine, runs with a large value are not comparable.
 """
 
 from __future__ import annotations
@@ -157,8 +158,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     result = run_sweep(spec, out_dir=out, progress=False, plots=False, **kwargs)
                     times[name].append(time.perf_counter() - start)
                     busy1, mine1 = _cpu_seconds()
-                    others[name].append(max(0.0, (busy1 - busy0) - (mine1 - mine0)))  # clock ticks: never < 0
-                    case_walls[name].append(statistics.mean(r["wall_time_s"] for r in result.rows))
+                    # the pool's workers are the fork server's children, not ours: count their
+                    # cases' wall time as their CPU time (clock ticks: never below 0)
+                    cases_s = sum(r["wall_time_s"] for r in result.rows)
+                    others[name].append(max(0.0, (busy1 - busy0) - (mine1 - mine0) - cases_s))
+                    case_walls[name].append(cases_s / len(result.rows))
                     rows.setdefault(name, list(result.rows))
                     print(f"  repeat {repeat + 1}: {name:<24} {times[name][-1]:7.2f} s  "
                           f"(other CPU {others[name][-1]:5.1f} s)", file=sys.stderr)  # fmt: skip
@@ -189,7 +193,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"\nsimulated {sim_total:g} s per sweep; load average before/after: {load_before} / {_loadavg()}")
     print("mean case = one case's own wall time; it grows when the workers do not get a core each.")
     print("other CPU = machine CPU time (incl. hypervisor steal) not used by this benchmark during each run")
-    print("(n/a for Ray, whose workers are not children of this process).")
+    print("(for the pool: minus its cases' wall time, its workers being the fork server's; n/a for Ray).")
     speedup = one / medians["local pool, 2 workers"]
     ok = speedup >= 1.8
     print(f"speed-up 2 workers / 1 worker: {speedup:.2f}× (target >= 1.8×: {'met' if ok else 'NOT met'})")

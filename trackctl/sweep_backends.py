@@ -4,8 +4,12 @@ Every backend groups the cases into tasks with :func:`trackctl.sweep.plan_chunks
 each case with :func:`trackctl.sweep.run_case`, so the rows do not depend on the backend
 (only ``wall_time_s`` and ``real_time_factor`` do).
 
-``LocalPool``: worker processes started with ``spawn`` (never ``fork``: a forked MuJoCo
-process can inherit locks and threads in a bad state), one pipe each. The driver sends a
+``LocalPool``: worker processes forked from Python's fork server (``forkserver``), one pipe
+each. The fork server is a fresh single-threaded process that imports numpy, MuJoCo and
+trackctl once (:data:`FORKSERVER_PRELOAD`), and every worker is a fork of it: no import
+cost per worker, and none of the driver's threads or locks (never a plain ``fork`` of the
+driver, whose MuJoCo, rerun or BLAS threads may hold locks). The server lives as long as the
+driver process, so later sweeps in one process start their workers in milliseconds. The driver sends a
 chunk to an idle worker and receives one message per finished case, so rows arrive as they
 finish. A worker that dies (a crash in native code) costs only the case it was running
 (status ``failed``, "worker process died"); the rest of its chunk is re-queued and a new
@@ -146,6 +150,11 @@ def _worker_env() -> Iterator[None]:
             os.environ.pop(var, None)
 
 
+#: What the fork server imports once, so that a worker forked from it starts with numpy, MuJoCo
+#: and trackctl loaded (~0.5 s of imports per worker with ``spawn``).
+FORKSERVER_PRELOAD = ("trackctl.run", "trackctl.sweep", "trackctl.sweep_backends")
+
+
 @dataclass
 class _Worker:
     process: Any  # multiprocessing.process.BaseProcess
@@ -156,16 +165,18 @@ class _Worker:
 
 
 class LocalPool:
-    """``workers`` processes on this machine (``spawn`` start method by default)."""
+    """``workers`` processes on this machine, forked from a fork server by default (see module doc)."""
 
     chunk_target_s = 0.05
 
-    def __init__(self, workers: int, start_method: str = "spawn") -> None:
+    def __init__(self, workers: int, start_method: str = "forkserver") -> None:
         if workers < 1:
             raise ConfigError("--workers", f"must be >= 1, got {workers}")
         self.workers = workers
         self.label = f"local pool ({workers} worker{'s' if workers != 1 else ''})"
         self._ctx: Any = mp.get_context(start_method)
+        if start_method == "forkserver":  # effective until this process's fork server starts
+            self._ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
         self._pool: list[_Worker] = []
 
     def __enter__(self) -> LocalPool:
@@ -340,12 +351,23 @@ class RayBackend:
         self.label = "ray"
         self._owned = False
         self._ray: Any = None
+        self._warming: list[Any] = []  # refs of the warm-up tasks (kept until the sweep ends)
 
     def __enter__(self) -> RayBackend:
         return self
 
     def prestart(self, job: Job, n_cases: int) -> None:
-        """Nothing: Ray starts (seconds) only once every case is known to be valid."""
+        """Warm Ray's workers (imports) while the cases are validated, if Ray is already up.
+
+        Ray itself is never started here: it starts (seconds) only once every case is known to
+        be valid. With a session already up (:meth:`start`, or the caller's own), one warm-up
+        task per CPU imports trackctl and the base controller in the workers meanwhile, as the
+        local pool's workers do while they start.
+        """
+        if self._ray is None:
+            return
+        warm = self._ray.remote(num_cpus=1)(warm_up)
+        self._warming = [warm.remote(job) for _ in range(min(self.workers, n_cases))]
 
     def start(self) -> RayBackend:
         """Start (or connect to) Ray now rather than at the first :meth:`run`."""
