@@ -4,7 +4,8 @@ One sweep (default: the UR5 quintic scenario, 3 s simulated per case, 64 cases o
 controller.wn × controller.zeta) is run with the local pool at 1 and 2 workers and on a
 local Ray with 2 CPUs, ``--repeats`` times each (interleaved, so background load hits every
 configuration alike). Each time is a whole :func:`trackctl.sweep.run_sweep` call as a user
-sees it (validation, pilot, worker start-up, results file; no plots). Ray is started before
+sees it (validation, pilot, worker start-up, results file; no plots); each pool run starts
+its fork server anew, as a ``trackctl sweep`` command does. Ray is started before
 each of its runs, left to settle until the machine is idle, and stopped after the run (its
 daemons never idle beside the pool's runs); its start-up time is reported on its own line.
 Prints the medians, the speed-up of 2 workers over 1 (target >= 1.8x) and Ray against the
@@ -76,6 +77,15 @@ def _cpu_seconds() -> tuple[float, float]:
     ) / hz, t.user + t.system + t.children_user + t.children_system
 
 
+def _stop_fork_server() -> None:
+    """Stop this process's multiprocessing fork server, if one runs (the next pool starts it anew)."""
+    from multiprocessing import forkserver
+
+    stop = getattr(getattr(forkserver, "_forkserver", None), "_stop", None)  # private, CPython ≥ 3.8
+    if callable(stop):
+        stop()
+
+
 def _settle(limit_s: float = 15.0) -> None:
     """Wait until the machine is idle (a just-started Ray keeps warming up for a few seconds)."""
     end = time.perf_counter() + limit_s
@@ -143,6 +153,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for repeat in range(args.repeats):
             for name, kwargs in configs:
                 session = None
+                if kwargs["backend"] == "local":
+                    _stop_fork_server()  # every pool run starts cold, as `trackctl sweep` does
                 # Ray is started apart, and stopped after its run so it never idles beside the pool
                 if kwargs["backend"] == "ray":
                     from trackctl.sweep_backends import RayBackend
