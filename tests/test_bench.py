@@ -52,3 +52,14 @@ def test_bad_selection_is_a_usage_error(capsys):
         main(["--robots", "kuka"])
     assert info.value.code == 2
     assert "--robots" in capsys.readouterr().err
+
+
+def test_sweep_scaling_benchmark_runs_and_reports(capsys):
+    """``python -m trackctl.bench_sweep`` at its smallest size: both pool sizes, same rows, a verdict."""
+    from trackctl.bench_sweep import main as sweep_main
+
+    assert sweep_main(["--cases", "16", "--duration", "1", "--repeats", "1", "--no-ray"]) == 0
+    out = capsys.readouterr().out
+    assert "| local pool, 1 worker |" in out and "| local pool, 2 workers |" in out
+    assert "speed-up 2 workers / 1 worker:" in out
+    assert "identical result rows on every backend (wall times aside): yes" in out
