@@ -7,7 +7,6 @@ import io
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,18 +16,15 @@ from rerun.chunk import RrdReader
 
 from trackctl.cli import main
 from trackctl.compare import compare_table, load_runs
+from trackctl.recording import _viewer_command
 from trackctl.run import run_scenario
 
 RUNS = {"pd": "planar2_quintic_pd", "pd_gravity": "planar2_quintic_pd_gravity"}
 
 
 def rerun_cli() -> list[str]:
-    """The ``rerun`` executable of the interpreter's rerun-sdk."""
-    beside = Path(sys.executable).with_name("rerun")
-    if beside.is_file():
-        return [str(beside)]
-    found = shutil.which("rerun")
-    return [found] if found else [sys.executable, "-m", "rerun"]
+    """The ``rerun`` executable of the interpreter's rerun-sdk (the one ``trackctl replay`` starts)."""
+    return _viewer_command()
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from collections import defaultdict
@@ -17,7 +16,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from trackctl import recording
-from trackctl.recording import ENTITY_PATHS, JOINT_SIGNALS, open_viewer, write_recording
+from trackctl.recording import ENTITY_PATHS, JOINT_SIGNALS, _viewer_command, open_viewer, write_recording
 
 # Two hinges; a box, a capsule and two meshes (the second one so that its vertadr is not 0);
 # an unnamed body, a body whose name needs sanitizing, and an ``ee`` site.
@@ -50,12 +49,8 @@ JOINTS = ("shoulder", "elbow")
 
 
 def rerun_cli() -> list[str]:
-    """The ``rerun`` executable of the interpreter's rerun-sdk."""
-    beside = Path(sys.executable).with_name("rerun")
-    if beside.is_file():
-        return [str(beside)]
-    found = shutil.which("rerun")
-    return [found] if found else [sys.executable, "-m", "rerun"]
+    """The ``rerun`` executable of the interpreter's rerun-sdk (the one ``trackctl replay`` starts)."""
+    return _viewer_command()
 
 
 def read_recording(path: Path) -> dict[str, pa.Table]:
