@@ -11,7 +11,7 @@ from trackctl import run_scenario
 from trackctl.cartesian import quat_conj, quat_mul, rotvec_from_quat
 from trackctl.controller import Reference, State
 from trackctl.errors import ConfigError
-from trackctl.run import make_controller, resolved_mapping
+from trackctl.run import build_simulation, make_controller, resolved_mapping
 from trackctl.scenario import build_robot, dump_yaml, load_scenario
 from trackctl.sim import Simulation
 
@@ -35,24 +35,11 @@ def raw(
 def run_from(scenario_raw: dict, dq0: np.ndarray):
     """Run with the arm starting at rest at ``initial + dq0`` (an initial Cartesian offset)."""
     s = load_scenario(scenario_raw)
-    robot = build_robot(s)
-    data = mujoco.MjData(robot.model)
-    q0 = s.trajectory.initial()
-    data.qpos[robot.qpos_adr] = q0
-    mujoco.mj_forward(robot.model, data)
-    controller = make_controller(s, robot, data, q0)
-    sim = Simulation(
-        robot,
-        controller,
-        s.trajectory,
-        control_period=s.sim.control_period,
-        duration=s.sim.duration,
-        data=data,
-    )
-    sim.q0 = q0 + dq0
+    sim = build_simulation(s)
+    sim.q0 = s.trajectory.initial() + dq0
     outcome = sim.run()
     assert not outcome.diverged
-    return outcome.log, controller
+    return outcome.log, sim.controller
 
 
 def cartesian_error(log) -> np.ndarray:

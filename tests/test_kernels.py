@@ -9,8 +9,8 @@ import pytest
 from trackctl import run_scenario
 from trackctl.arena import ArenaRows, arena_view
 from trackctl.controller import Reference, State, TickRows
-from trackctl.run import make_controller
-from trackctl.scenario import build_robot, load_scenario
+from trackctl.run import build_simulation
+from trackctl.scenario import load_scenario
 from trackctl.sim import Simulation
 
 UR5_QUINTIC = {
@@ -21,17 +21,7 @@ UR5_QUINTIC = {
 
 
 def simulation(raw: dict) -> Simulation:
-    scenario = load_scenario(raw)
-    robot = build_robot(scenario)
-    data = mujoco.MjData(robot.model)
-    q0 = scenario.trajectory.initial()
-    data.qpos[robot.qpos_adr] = q0
-    mujoco.mj_forward(robot.model, data)
-    controller = make_controller(scenario, robot, data, q0)
-    return Simulation(
-        robot, controller, scenario.trajectory, control_period=scenario.sim.control_period,
-        duration=scenario.sim.duration, data=data, disturbances=scenario.disturbances,
-    )  # fmt: skip
+    return build_simulation(load_scenario(raw))
 
 
 def both_paths(sim: Simulation, ticks: tuple[int, ...] = (0, 57, 93), seed: int = 0) -> None:

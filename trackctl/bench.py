@@ -39,8 +39,7 @@ import numpy as np
 from trackctl.controller import TickKernel
 from trackctl.metrics import timeseries_columns
 from trackctl.robot import Robot
-from trackctl.scenario import build_robot, load_scenario
-from trackctl.sim import Simulation
+from trackctl.scenario import load_scenario
 
 TIMESTEP = 0.0005  # [s] physics step of every case (the shipped arm scenarios' step)
 ROBOTS = ("ur5", "panda")
@@ -154,21 +153,15 @@ class Bench:
     """One case, built once: the compiled robot, the simulation and the constant control."""
 
     def __init__(self, case: Case, out_dir: Path) -> None:
-        from trackctl.run import make_controller
+        from trackctl.run import build_simulation
 
         scenario = load_scenario(case.scenario)
         self.case = case
         self.scenario = scenario
-        self.robot: Robot = build_robot(scenario)
+        self.sim = build_simulation(scenario)
+        self.robot: Robot = self.sim.robot
+        self.controller = self.sim.controller
         self.q0 = scenario.trajectory.initial()
-        data = mujoco.MjData(self.robot.model)
-        data.qpos[self.robot.qpos_adr] = self.q0
-        mujoco.mj_forward(self.robot.model, data)
-        self.controller = make_controller(scenario, self.robot, data, self.q0)
-        self.sim = Simulation(
-            self.robot, self.controller, scenario.trajectory,
-            control_period=scenario.sim.control_period, duration=scenario.sim.duration, data=data,
-        )  # fmt: skip
         self.steps = self.sim.n_ticks * self.sim.substeps
         self.path = out_dir / f"{scenario.name}.rrd"
         self.hold = self._hold_ctrl()

@@ -95,6 +95,28 @@ def prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
         )
 
 
+def build_simulation(scenario: Scenario) -> Simulation:
+    """The scenario's compiled plant at its initial state, its controller, disturbances and
+    analysis monitors, in a :class:`Simulation` ready to ``run`` (what :func:`run_scenario` runs)."""
+    robot = build_robot(scenario)
+    data = mujoco.MjData(robot.model)
+    q0 = scenario.trajectory.initial()
+    data.qpos[robot.qpos_adr] = q0
+    mujoco.mj_forward(robot.model, data)
+    controller = make_controller(scenario, robot, data, q0)
+    monitors = make_monitors(scenario.analysis, robot, scenario.controller.type, controller)
+    return Simulation(
+        robot,
+        controller,
+        scenario.trajectory,
+        control_period=scenario.sim.control_period,
+        duration=scenario.sim.duration,
+        data=data,
+        disturbances=scenario.disturbances,
+        monitors=monitors,
+    )
+
+
 def run_scenario(
     source: str | Path | Mapping[str, Any] | Scenario,
     overrides: Mapping[str, Any] | None = None,
@@ -115,23 +137,8 @@ def run_scenario(
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         prepare_out_dir(out, overwrite)
-    robot = build_robot(scenario)
-    data = mujoco.MjData(robot.model)
-    q0 = scenario.trajectory.initial()
-    data.qpos[robot.qpos_adr] = q0
-    mujoco.mj_forward(robot.model, data)
-    controller = make_controller(scenario, robot, data, q0)
-    monitors = make_monitors(scenario.analysis, robot, scenario.controller.type, controller)
-    sim = Simulation(
-        robot,
-        controller,
-        scenario.trajectory,
-        control_period=scenario.sim.control_period,
-        duration=scenario.sim.duration,
-        data=data,
-        disturbances=scenario.disturbances,
-        monitors=monitors,
-    )
+    sim = build_simulation(scenario)
+    robot, controller = sim.robot, sim.controller
     outcome = sim.run(progress)
     log = outcome.log
     metrics: dict[str, Any] = {
