@@ -16,7 +16,7 @@ from trackctl.scenario.schema import builtin_scenarios_dir
 METRIC_KEYS = {
     "scenario", "robot", "controller", "status", "rms_error", "rms_error_per_joint", "max_abs_error",
     "final_error", "peak_voltage", "peak_current", "peak_torque", "saturated_fraction", "sim_steps",
-    "wall_time_s", "real_time_factor",
+    "timing",
 }  # fmt: skip
 SIGNALS = ("q", "q_des", "dq", "dq_des", "err", "torque", "voltage", "current")
 
@@ -46,6 +46,7 @@ def test_run_writes_the_four_files_with_the_specified_contents(tmp_path, cli):
         assert (out / name).is_file(), name
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics) >= METRIC_KEYS
+    assert set(metrics["timing"]) == {"wall_time_s", "real_time_factor"}  # the machine's part, apart
     assert metrics["status"] == "ok" and set(metrics["rms_error_per_joint"]) == {"shoulder", "elbow"}
     assert metrics["sim_steps"] == 400
     table = pq.read_table(out / "timeseries.parquet")

@@ -63,7 +63,7 @@ def test_table_values_equal_the_runs_metrics(runs, compared):
         assert table["controller"][name] == metrics["controller"]
         for joint, value in metrics["rms_error_per_joint"].items():
             assert table[f"rms_error_per_joint.{joint}"][name] == value
-        assert table["wall_time_s"][name] == metrics["wall_time_s"]  # nothing left out here
+        assert table["timing.wall_time_s"][name] == metrics["timing"]["wall_time_s"]  # nothing left out here
     assert table["rms_error"]["pd"] != table["rms_error"]["pd_gravity"]
     # the same numbers on stdout and in the Markdown table
     rms_line = next(line for line in stdout.splitlines() if line.startswith("rms_error "))
@@ -83,7 +83,7 @@ def test_the_terminal_table_gives_units_and_keeps_the_metrics_json_names(compare
     cells = {line.split()[0]: line.split()[1:] for line in lines if line and not line.startswith("wrote")}
     assert cells["rms_error"][0] == "rad" and cells["peak_voltage"][0] == "V"
     assert cells["rms_error_per_joint.shoulder"][0] == "rad"
-    assert cells["wall_time_s"][0] == "s"
+    assert cells["timing.wall_time_s"][0] == "s"
     assert not any(key.startswith("units") for key in cells), "the units table is a column, not rows"
 
 

@@ -113,7 +113,9 @@ def test_tolerance_relative_absolute_nan_and_exact_types():
 
 
 def test_flatten_and_exclusions():
-    flat = golden.flatten_metrics({"rms_error": 1.0, "rms_error_per_joint": {"a": 2.0}, "wall_time_s": 3.0})
+    flat = golden.flatten_metrics(
+        {"rms_error": 1.0, "rms_error_per_joint": {"a": 2.0}, "timing": {"wall_time_s": 3.0}}
+    )
     assert flat == {"rms_error": 1.0, "rms_error_per_joint.a": 2.0}
 
 

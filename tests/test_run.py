@@ -45,3 +45,29 @@ def test_check_step_on_the_cli_prints_the_shares_and_writes_them(tmp_path, capsy
 def test_realtime_without_view_is_refused(capsys):
     assert main(["run", "single_joint_step", "--realtime"]) == 2
     assert "--realtime: paces a watched run" in capsys.readouterr().err
+
+
+def test_the_same_inputs_give_identical_outputs_except_the_timing_section(tmp_path):
+    """Determinism (issue 17): two runs of one scenario (noise on, seeded) write byte-identical tables and
+    resolved scenarios, and metrics that differ only inside ``timing``; a third seed changes the table."""
+    import json
+
+    def once(out, seed):
+        overrides = {
+            "sim.duration": 0.3,
+            "sim.seed": seed,
+            "disturbances": [{"type": "sensor_noise", "q_std": 1e-3, "dq_std": 1e-2}],
+        }
+        run_scenario("planar2_quintic_pd", overrides=overrides, out_dir=out, rerun=False)
+        return {p.name: p.read_bytes() for p in sorted(out.iterdir()) if not p.name.startswith(".")}
+
+    first, again, other = once(tmp_path / "a", 7), once(tmp_path / "b", 7), once(tmp_path / "c", 8)
+    assert set(first) == {"metrics.json", "timeseries.parquet", "scenario.resolved.yaml"}
+    assert first["timeseries.parquet"] == again["timeseries.parquet"]
+    assert first["scenario.resolved.yaml"] == again["scenario.resolved.yaml"]
+    m1, m2 = json.loads(first["metrics.json"]), json.loads(again["metrics.json"])
+    assert set(m1["timing"]) == {"wall_time_s", "real_time_factor"}
+    assert not {"wall_time_s", "real_time_factor"} & set(m1), "timing fields only in their section"
+    t1, _ = m1.pop("timing"), m2.pop("timing")
+    assert m1 == m2 and t1["wall_time_s"] > 0
+    assert other["timeseries.parquet"] != first["timeseries.parquet"]  # the seed is honoured

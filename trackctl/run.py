@@ -28,10 +28,10 @@ from trackctl import plugins
 from trackctl.chapter.lyapunov import make_monitors
 from trackctl.controller import Controller, Plant
 from trackctl.errors import TrackctlWarning, in_file
-from trackctl.output.metrics import compute_metrics, timeseries_columns, units_table
+from trackctl.output.metrics import compute_metrics, timeseries_columns, timing_section, units_table
 from trackctl.output.rundir import RunDirectory
 from trackctl.scenario.build import build_robot, compile_robot
-from trackctl.scenario.expect import ExpectReport
+from trackctl.scenario.expect import TIMING, ExpectReport
 from trackctl.scenario.expect import check as check_expectations
 from trackctl.scenario.expect import check_names as check_metric_names
 from trackctl.scenario.hints import range_violations, reference_hints
@@ -316,14 +316,7 @@ def _simulate(
     metrics.update(sim.reference_metrics)  # notes on the 9.6.1 conversion, e.g. ik_max_position_residual
     metrics.update(extra)  # the controller's own, e.g. singular_fraction
     sim_time = outcome.sim_steps * robot.model.opt.timestep
-    metrics.update(
-        {
-            "sim_steps": outcome.sim_steps,
-            "sim_time_s": sim_time,
-            "wall_time_s": outcome.wall_time_s,
-            "real_time_factor": sim_time / outcome.wall_time_s if outcome.wall_time_s > 0 else float("inf"),
-        }
-    )
+    metrics.update({"sim_steps": outcome.sim_steps, "sim_time_s": sim_time})
     if outcome.interrupted_time is not None:
         metrics["interrupted_at_s"] = outcome.interrupted_time
     elif outcome.failure:
@@ -342,6 +335,7 @@ def _simulate(
         **controller.metric_units(),
     }
     metrics["units"] = units_table(metrics, joint_units, declared)  # the unit of every numeric metric
+    metrics[TIMING] = timing_section(sim_time, outcome.wall_time_s)  # the only part that varies
     columns = timeseries_columns(log, robot.joint_names)
     columns.update(sim.extra_columns(log.rows))  # disturbance/<joint>, q_meas/<joint>, lyapunov/V, ...
     if view is not None:  # the rest of the run, and what only the end knows (the whole ee path)

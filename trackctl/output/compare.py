@@ -35,6 +35,7 @@ from trackctl.output.golden import flatten_metrics
 from trackctl.output.style import PALETTE, hex_color
 from trackctl.output.tables import TASK_METRICS, fmt, text_table
 from trackctl.run import SPACE_KEY
+from trackctl.scenario.expect import METRICS, TIMING
 
 __all__ = ["CompareTable", "RunData", "compare_table", "load_run", "run_compare", "write_compare"]
 
@@ -181,10 +182,12 @@ def compare_table(runs: Sequence[RunData]) -> CompareTable:
     for r in runs:
         for key, unit in dict(r.metrics.get("units") or {}).items():
             units.setdefault(key, unit)
-    for key in keys:  # per-joint entries carry their mapping's unit
-        base = key.split(".", 1)[0]
+    for key in keys:  # per-joint entries carry their mapping's unit; the timing section, its own
+        base, _, sub = key.partition(".")
         if key not in units and base in units:
             units[key] = units[base]
+        elif base == TIMING and sub in METRICS:
+            units[key] = METRICS[sub]
     rows = tuple((k, tuple(f.get(k) for f in flat)) for k in keys)
     return CompareTable(tuple(r.label for r in runs), rows, units)
 

@@ -30,6 +30,7 @@ import yaml
 
 from trackctl.config import require_mapping, to_float
 from trackctl.errors import ConfigError
+from trackctl.scenario.expect import TIMING
 
 __all__ = [
     "EXCLUDED",
@@ -57,7 +58,7 @@ FORMAT_VERSION = 1
 
 #: Never compared (nor stored): what depends on the machine's speed, and what describes a result rather
 #: than measuring it (the controller's space, the units table).
-EXCLUDED = frozenset({"wall_time_s", "real_time_factor", "units", "space"})
+EXCLUDED = frozenset({TIMING, "units", "space"})
 
 #: Slow scenarios take longer than this [s wall] per run: ``trackctl golden`` suggests a shorter duration.
 SLOW_RUN_S = 10.0

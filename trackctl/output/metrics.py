@@ -3,7 +3,9 @@
 ``metrics.json`` holds the joint-space metrics (``rms_error`` ... [rad], [m] on slides) and, where the
 robot has an ``ee`` site, the task-space ones (``ee_rms_error`` ... [m], [rad]), whatever the
 controller's space; ``space`` says which one the controller tracks and ``units`` gives the unit of
-every numeric metric (:func:`units_table`).
+every numeric metric (:func:`units_table`). What measures the machine rather than the physics,
+``wall_time_s`` and ``real_time_factor``, is in its own section, ``timing`` (:func:`timing_section`):
+identical inputs give identical metrics outside it.
 """
 
 from __future__ import annotations
@@ -18,6 +20,12 @@ from trackctl.scenario.rotation import orientation_error_angle
 from trackctl.sim.drive import DriveConfig
 from trackctl.sim.loop import Log
 from trackctl.sim.robot import combined_unit
+
+
+def timing_section(sim_time_s: float, wall_time_s: float) -> dict[str, float]:
+    """``metrics["timing"]``: the loop's wall time [s] and the real-time factor (simulated / wall time)."""
+    factor = sim_time_s / wall_time_s if wall_time_s > 0 else float("inf")
+    return {"wall_time_s": wall_time_s, "real_time_factor": factor}
 
 
 def _rms(a: np.ndarray) -> float:

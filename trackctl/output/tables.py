@@ -12,6 +12,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from trackctl.output.metrics import DRIVE_METRICS, JOINT_METRICS, TASK_METRICS
+from trackctl.scenario.expect import METRICS, metric_value
 
 if TYPE_CHECKING:
     from trackctl.scenario.expect import ExpectReport
@@ -76,7 +77,7 @@ def run_summary(metrics: Mapping[str, Any]) -> str:
         if k in metrics
     )
     timing = "   ".join(
-        f"{key} {fmt(metrics.get(key))}{(' ' + units[key]) if units.get(key) else ''}"
+        f"{key} {fmt(metric_value(metrics, key))}{(' ' + METRICS[key]) if METRICS.get(key) else ''}"
         for key in ("sim_steps", "sim_time_s", "wall_time_s", "real_time_factor")
     )
     blocks = [head]

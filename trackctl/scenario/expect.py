@@ -31,6 +31,7 @@ from trackctl.errors import ConfigError, TrackctlError
 
 __all__ = [
     "METRICS",
+    "TIMING",
     "Bound",
     "BoundResult",
     "ExpectReport",
@@ -38,8 +39,10 @@ __all__ = [
     "Expectations",
     "check",
     "check_names",
+    "metric_value",
     "parse_expect",
     "register_metric",
+    "timing_of",
 ]
 
 #: Exit code of ``trackctl run`` when a bound fails.
@@ -66,6 +69,22 @@ METRICS: dict[str, str] = {
     "ik_max_orientation_residual": "rad",
     "ik_min_singular_value": "",
 }
+
+#: The section of ``metrics.json`` that measures time on this machine (``wall_time_s``,
+#: ``real_time_factor``): the only part that differs between two runs of the same inputs.
+TIMING = "timing"
+
+
+def timing_of(metrics: Mapping[str, Any]) -> Mapping[str, Any]:
+    """The timing section of a run's metrics (empty if there is none)."""
+    section = metrics.get(TIMING)
+    return section if isinstance(section, Mapping) else {}
+
+
+def metric_value(metrics: Mapping[str, Any], name: str) -> Any:
+    """A metric by name, wherever it is: the top level or the timing section (None if absent)."""
+    return metrics[name] if name in metrics else timing_of(metrics).get(name)
+
 
 SUFFIXES = ("_max", "_min")
 
@@ -207,7 +226,7 @@ def check(expectations: Expectations, metrics: Mapping[str, Any]) -> ExpectRepor
     results = []
     units = metrics.get("units")
     for bound in expectations.bounds:
-        value = _scalar(metrics.get(bound.metric))
+        value = _scalar(metric_value(metrics, bound.metric))
         unit = units.get(bound.metric) if isinstance(units, Mapping) else None
         if value is None or math.isnan(value):
             passed = False

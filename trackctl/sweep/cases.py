@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from trackctl.errors import TrackctlWarning
+from trackctl.scenario.expect import TIMING, timing_of
 from trackctl.sweep.spec import Case
 
 
@@ -39,13 +40,15 @@ def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     """Scalar metrics as they are, per-joint mappings as ``<metric>/<joint>`` columns."""
     out: dict[str, Any] = {}
     for key, value in metrics.items():
-        if key in ("status", "wall_time_s"):
+        if key in ("status", TIMING):  # the row's wall_time_s is the whole case's
             continue
         if isinstance(value, Mapping):
             for sub, item in value.items():
                 out[f"{key}/{sub}"] = _scalar(item)
         else:
             out[key] = _scalar(value)
+    if TIMING in metrics:
+        out["real_time_factor"] = _scalar(timing_of(metrics).get("real_time_factor"))
     return out
 
 
@@ -148,7 +151,7 @@ def pilot_estimate(job: Job, case: Case, duration: float) -> tuple[Estimate, dic
             return Estimate(0.01, 2e-5), metrics
         metrics = result.metrics
         timings.append(
-            (time.perf_counter() - start, float(metrics["wall_time_s"]), int(metrics["sim_steps"]))
+            (time.perf_counter() - start, float(timing_of(metrics)["wall_time_s"]), int(metrics["sim_steps"]))
         )
     total, loop, steps = min(timings)
     return Estimate(max(total - loop, 0.0), loop / max(steps, 1)), metrics
