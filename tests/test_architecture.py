@@ -22,7 +22,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("trackctl.errors", "trackctl.yamlfile", "trackctl.config"),
     ("trackctl.chapter.design",),
     ("trackctl.sim.drive", "trackctl.sim.robot", "trackctl.sim.plant", "trackctl.sim.arena",
-     "trackctl.sim.hooks", "trackctl.sim.dynamics", "trackctl.sim.taskspace", "trackctl.sim.disturbance",
+     "trackctl.sim.poses", "trackctl.sim.hooks", "trackctl.sim.dynamics", "trackctl.sim.taskspace", "trackctl.sim.disturbance",
      "trackctl.models"),
     ("trackctl.controller",),
     ("trackctl.scenario", "trackctl.chapter.lyapunov", "trackctl.sim.loop"),

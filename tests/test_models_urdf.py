@@ -251,3 +251,25 @@ def test_missing_distribution(monkeypatch: pytest.MonkeyPatch) -> None:
         assert info.value.field == "robot.model"
     finally:
         _urdf.share_dir.cache_clear()
+
+
+def test_site_path_is_pinocchios_frame_path(case: Case, bare: mujoco.MjModel, pin: Pin) -> None:
+    """X_d = kin(q_d) of a whole path at once (trackctl.sim.poses.site_path: body poses composed with the
+    site's offset, vectorised) is Pinocchio's placement of the ee frame, row by row."""
+    from trackctl.sim.poses import site_path
+
+    site = mujoco.mj_name2id(bare, mujoco.mjtObj.mjOBJ_SITE, "ee")
+    frame = pin.model.getFrameId(case.ee_frame)
+    configs = random_configs(bare, N_CONFIGS, seed=5)
+    x, quat = site_path(bare, site, range(bare.nq), configs)
+    assert x.shape == (len(configs), 3) and quat.shape == (len(configs), 4)
+    rotation = np.zeros(9)
+    for q_mj, xi, quat_i in zip(configs, x, quat, strict=True):
+        q = np.zeros(pin.model.nq)
+        q[pin.iq] = q_mj
+        pinocchio.forwardKinematics(pin.model, pin.data, q)
+        pinocchio.updateFramePlacements(pin.model, pin.data)
+        placement = pin.data.oMf[frame]
+        np.testing.assert_allclose(xi, placement.translation, rtol=0, atol=1e-10)
+        mujoco.mju_quat2Mat(rotation, quat_i)
+        np.testing.assert_allclose(rotation.reshape(3, 3), placement.rotation, rtol=0, atol=1e-10)

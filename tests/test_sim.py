@@ -239,3 +239,25 @@ def test_binding_command_sees_what_the_loop_sees_with_sensors():
     expected = gear * (30.0 * (sim.reference.q[10] - seen) - 2.0 * 0.2)
     np.testing.assert_allclose(bound.command(10), expected, rtol=1e-12)
     assert np.max(np.abs(seen - q)) > 1e-3  # the encoder really changes what the law sees
+
+
+def test_the_task_reference_is_computed_only_for_a_law_that_reads_it():
+    """A joint-space law gets no task part (nothing computes J, J̇ q̇ for it); the logged desired ee path
+    is still X_d = kin(q_d), the same as the task reference a task-space law gets."""
+    base = {
+        "name": "ur5_short",
+        "robot": {"model": "ur5"},
+        "sim": {"duration": 0.05},
+        "trajectory": {"type": "quintic", "waypoints": ["home", [0.3, -1.4, 1.4, -1.6, -1.5, 0.2]],
+                       "times": [0, 0.05]},
+        "output": {"rerun": False},
+    }  # fmt: skip
+    joint = build_simulation(load_scenario({**base, "controller": {"type": "pd", "wn": 20}}))
+    assert joint.task is None and not joint.reference.has_task
+    task_cfg = {"type": "cartesian_decoupled", "kp": 100.0, "kv": 20.0}
+    task = build_simulation(load_scenario({**base, "controller": task_cfg}))
+    assert task.task is not None and task.reference.has_task
+    log = joint.run().log
+    np.testing.assert_allclose(log.ee_des, task.task.x[: log.rows], rtol=0, atol=1e-12)
+    dots = np.abs(np.sum(log.ee_quat_des * task.task.quat[: log.rows], axis=1))
+    np.testing.assert_allclose(dots, 1.0, rtol=0, atol=1e-12)

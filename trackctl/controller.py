@@ -415,6 +415,14 @@ class Controller:
             units.update({k: v for k, v in model.gain_units().items() if k in units})
         return units
 
+    def uses_task_reference(self) -> bool:
+        """True if the law reads the task part of the reference (``ReferenceTable.x``, ``quat``, ``dx``,
+        ``ddx``; ``Reference.x`` … in :meth:`update`). For a joint trajectory that part is then computed
+        for every tick before the run, by forward kinematics (X_d = kin(q_d), Ẋ_d = J q̇_d,
+        Ẍ_d = J q̈_d + J̇ q̇_d, 9.6); otherwise only the desired ee path X_d is computed, after the run,
+        for the logged rows. A Cartesian trajectory always gives it. Default: ``space == "task"``."""
+        return self.space == "task"
+
     def ik_options(self) -> IKOptions | None:
         """How a Cartesian trajectory becomes the loop's joint reference (9.6.1). Default None: the
         default conversion, done when the trajectory is Cartesian. A controller that exists to make

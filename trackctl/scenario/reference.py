@@ -26,12 +26,18 @@ class PreparedReference:
     q: np.ndarray
     dq: np.ndarray
     ddq: np.ndarray
-    task: TaskArrays | None  # None: the robot has no ``ee`` site
+    task: TaskArrays | None  # None: the robot has no ``ee`` site, or nothing reads it (``task=False``)
     metrics: dict[str, float]
 
 
 def prepare_reference(
-    trajectory: Any, robot: Robot, times: np.ndarray, ik_options: IKOptions | None = None, who: str = ""
+    trajectory: Any,
+    robot: Robot,
+    times: np.ndarray,
+    ik_options: IKOptions | None = None,
+    who: str = "",
+    *,
+    task: bool = True,
 ) -> PreparedReference:
     """The joint and task references of ``trajectory`` on ``times``.
 
@@ -40,8 +46,10 @@ def prepare_reference(
     given options (``ik_joint``; ``who`` names it in the error) need a Cartesian trajectory. Joint
     trajectory: joint reference as given, task reference by forward kinematics
     (X_d = kin(q_d), Ẋ_d = J q̇_d, Ẍ_d = J q̈_d + J̇ q̇_d)
-    if the robot has an ``ee`` site — so every arm run has a desired ee path and the Cartesian
-    controllers can track a joint trajectory's ee motion too.
+    if the robot has an ``ee`` site and ``task`` (the controller reads it:
+    :meth:`~trackctl.controller.Controller.uses_task_reference`), so that the Cartesian controllers can
+    track a joint trajectory's ee motion too. Without ``task`` a joint trajectory's task part is None:
+    the loop computes only the desired ee path X_d, after the run (:func:`trackctl.sim.poses.site_path`).
     """
     if is_cartesian(trajectory):
         bound = trajectory.bind(robot, ik_options)
@@ -59,7 +67,6 @@ def prepare_reference(
             f"got {trajectory.type!r}",
         )
     q, dq, ddq = (np.ascontiguousarray(a) for a in trajectory.evaluate(times))
-    task = None
-    if robot.ee_site >= 0:
-        task = forward_task(robot, q, dq, ddq)
-    return PreparedReference(q, dq, ddq, task, {})
+    if robot.ee_site >= 0 and task:
+        return PreparedReference(q, dq, ddq, forward_task(robot, q, dq, ddq), {})
+    return PreparedReference(q, dq, ddq, None, {})

@@ -9,6 +9,7 @@
 * :mod:`~trackctl.sim.hooks`, :mod:`~trackctl.sim.disturbance`: what acts on the loop besides the
   controller (torques, sensors, delays, monitors), as small declared base classes;
 * :mod:`~trackctl.sim.arena`: row logging straight from MjData's memory;
+* :mod:`~trackctl.sim.poses`: site poses over many rows (from logged body poses, or X = kin(q) of a path);
 * :mod:`~trackctl.sim.loop`: the loop itself (one tick body).
 
 Imports: :mod:`trackctl.errors`, :mod:`trackctl.config`, :mod:`trackctl.chapter.design`. Only

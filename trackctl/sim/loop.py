@@ -46,6 +46,7 @@ from trackctl.scenario.reference import prepare_reference
 from trackctl.sim.arena import ArenaRows, arena_view
 from trackctl.sim.drive import CommandMap, drive_signals
 from trackctl.sim.hooks import Actuation, Disturbance, Hook, Monitor, RunInfo, Sensor
+from trackctl.sim.poses import site_path, site_pose
 from trackctl.sim.robot import Robot
 
 
@@ -176,10 +177,11 @@ class Simulation:
         self.times = np.arange(self.n_ticks) * self.control_period
         # joint reference (for a Cartesian trajectory its 9.6.1 conversion) and task reference
         prepared = prepare_reference(
-            trajectory, robot, self.times, controller.ik_options(), repr(controller.name)
-        )
+            trajectory, robot, self.times, controller.ik_options(), repr(controller.name),
+            task=controller.uses_task_reference(),
+        )  # fmt: skip
         self.q_ref, self.dq_ref, self.ddq_ref = prepared.q, prepared.dq, prepared.ddq
-        self.task = prepared.task  # None when the robot has no ``ee`` site
+        self.task = prepared.task  # None without an ``ee`` site or when the law does not read it
         self.reference_metrics = prepared.metrics  # notes on the conversion (metrics.json)
         task = self.task
         self.reference = ReferenceTable(
@@ -716,16 +718,21 @@ class Simulation:
         body_xpos, body_xquat = signals.get("xpos"), signals.get("xquat")
         ee_pos = ee_quat = None
         if body_xpos is not None and body_xquat is not None and ee >= 0:
-            ee_pos, ee_quat = site_pose(m, ee, body_xpos, body_xquat)
+            body = int(m.site_bodyid[ee])
+            ee_pos, ee_quat = site_pose(m, ee, body_xpos[:, body], body_xquat[:, body])
         ticks = slice(first, first + rows * stride, stride)
+        ee_des = ee_quat_des = None
+        if self.task is not None:
+            ee_des, ee_quat_des = self.task.x[ticks], self.task.quat[ticks]
+        elif ee >= 0:  # X_d = kin(q_d) of the logged rows only
+            ee_des, ee_quat_des = site_path(m, ee, robot.qpos_adr, self.q_ref[ticks][:rows])
         return Log(
             time=self.times[ticks].copy(),
             q=np.ascontiguousarray(qpos[:, robot.qpos_adr]), dq=np.ascontiguousarray(qvel[:, robot.dof_adr]),
             q_des=self.q_ref[ticks], dq_des=self.dq_ref[ticks], ddq_des=self.ddq_ref[ticks],
             torque=force * gear, voltage=voltage, current=force / k, command=command,
             qpos=np.ascontiguousarray(qpos), ee=ee_pos, rows=rows, ee_quat=ee_quat,
-            ee_des=None if self.task is None else self.task.x[ticks],
-            ee_quat_des=None if self.task is None else self.task.quat[ticks],
+            ee_des=ee_des, ee_quat_des=ee_quat_des,
             body_xpos=body_xpos, body_xquat=body_xquat,
         ).truncate()  # fmt: skip
 
@@ -824,30 +831,3 @@ class Simulation:
 def _one_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
-
-
-def site_pose(
-    model: mujoco.MjModel, site: int, body_xpos: np.ndarray, body_xquat: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """World position (rows, 3) and orientation (rows, 4) of ``site`` from its body's logged poses.
-
-    MuJoCo's own composition (``site_xpos = xpos + R(xquat)·site_pos``, ``xquat ⊗ site_quat``),
-    vectorised over the rows: R(q) p = p + w t + v × t with t = 2 v × p for q = (w, v).
-    """
-    body = int(model.site_bodyid[site])
-    pos, quat = body_xpos[:, body], body_xquat[:, body]
-    px, py, pz = (float(c) for c in model.site_pos[site])
-    w, vx, vy, vz = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
-    tx, ty, tz = 2.0 * (vy * pz - vz * py), 2.0 * (vz * px - vx * pz), 2.0 * (vx * py - vy * px)
-    world = np.empty((quat.shape[0], 3))
-    world[:, 0] = pos[:, 0] + px + w * tx + (vy * tz - vz * ty)
-    world[:, 1] = pos[:, 1] + py + w * ty + (vz * tx - vx * tz)
-    world[:, 2] = pos[:, 2] + pz + w * tz + (vx * ty - vy * tx)
-    sw, sx, sy, sz = (float(c) for c in model.site_quat[site])
-    right = np.array([  # q ⊗ s = R(s) q
-        [sw, -sx, -sy, -sz],
-        [sx, sw, sz, -sy],
-        [sy, -sz, sw, sx],
-        [sz, sy, -sx, sw],
-    ])  # fmt: skip
-    return world, quat @ right.T
