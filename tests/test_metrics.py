@@ -23,7 +23,11 @@ def test_a_run_writes_units_and_the_per_axis_task_error():
     result = run_scenario("ur5_line_cartesian_pd", {"sim.duration": 0.3})
     units = result.metrics["units"]
     assert units["ee_rms_error"] == "m" and units["rms_error"] == "rad" and units["peak_current"] == "A"
-    numeric = {k for k, v in result.metrics.items() if isinstance(v, int | float | dict) and k not in ("units", "timing")}
+    numeric = {
+        k
+        for k, v in result.metrics.items()
+        if isinstance(v, int | float | dict) and k not in ("units", "timing")
+    }
     assert numeric <= set(units), numeric - set(units)
     ts = result.timeseries
     per_axis = np.stack([ts[f"ee_error/{a}"] for a in "xyz"], axis=1)

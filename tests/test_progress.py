@@ -130,8 +130,8 @@ def test_cli_run_prints_no_bar_when_stderr_is_captured(tmp_path, capsys):
 def test_the_steps_of_a_run_are_named_in_order(tmp_path):
     steps: list[str] = []
     run_scenario("planar2_quintic_pd", {"sim.duration": 0.2}, out_dir=tmp_path / "run", step=steps.append)
-    assert steps == ["building planar2 and the reference", "simulating", "computing the metrics",
-                     "writing timeseries.parquet", "writing recording.rrd"]  # fmt: skip
+    assert steps == ["building planar2 and the reference", "simulating and writing the files",
+                     "computing the metrics", "finishing the files"]  # fmt: skip
 
 
 def test_a_step_is_drawn_at_once_once_the_bar_is_up_and_replaces_rate_and_eta():
@@ -180,7 +180,7 @@ def test_the_cli_names_the_report_as_a_step(tmp_path, monkeypatch):
     code = main(["run", "planar2_quintic_pd", "--set", "sim.duration=0.1", "--out", str(tmp_path / "r"),
                  "--report", "--quiet"])  # fmt: skip
     assert code == 0
-    assert steps[-3:] == ["writing timeseries.parquet", "writing recording.rrd", "writing report.png"]
+    assert steps[-3:] == ["computing the metrics", "finishing the files", "writing report.png"]
 
 
 def test_a_warning_clears_the_bar_first():

@@ -30,21 +30,20 @@ from trackctl.controller import Controller, Plant
 from trackctl.errors import TrackctlWarning, in_file
 from trackctl.output.metrics import compute_metrics, timeseries_columns, timing_section, units_table
 from trackctl.output.rundir import RunDirectory
+from trackctl.output.stream import OVERVIEW_ROWS, RunFiles, body_poses
 from trackctl.scenario.build import build_robot, compile_robot
 from trackctl.scenario.expect import TIMING, ExpectReport
 from trackctl.scenario.expect import check as check_expectations
 from trackctl.scenario.expect import check_names as check_metric_names
 from trackctl.scenario.hints import range_violations, reference_hints
 from trackctl.scenario.schema import Scenario, dump_yaml, load_scenario
+from trackctl.sim.log import Thinned
 from trackctl.sim.loop import Outcome, Simulation
 from trackctl.sim.robot import Robot
 from trackctl.sim.robot import joint_units as robot_joint_units
 
 if TYPE_CHECKING:
     from trackctl.output.live import LiveSpec, LiveView
-
-#: Key of ``timeseries.parquet``'s schema metadata that holds the controller's space (joint | task).
-SPACE_KEY = "trackctl.space"
 
 
 @dataclass
@@ -62,6 +61,7 @@ class RunResult:
     resolved_controller: dict[str, Any] = field(default_factory=dict)  # the resolved ``controller:``
     warnings: list[str] = field(default_factory=list)  # hints about the reference (TrackctlWarning)
     view: LiveView | None = None  # ``live`` in web mode: still serving the run (LiveView.hold, .close)
+    stream: RunFiles | None = None  # the table and recording written as it ran, closed by write_outputs
 
     @property
     def ok(self) -> bool:
@@ -100,15 +100,26 @@ def default_out_dir(name: str) -> Path:
     return Path("runs") / f"{name}-{stamp}"
 
 
-#: The outputs' size per control tick, per joint and fixed [bytes]: the table's columns (8 signals of
-#: 8 bytes per joint) and the recording's (about as much again, compressed less).
-OUTPUT_BYTES_PER_JOINT, OUTPUT_BYTES_FIXED = 150, 100
+#: The files' size per control tick [bytes]: the table's (8 signals of 8 bytes per joint and the ee
+#: columns, before compression) and the recording's (per joint: its signals and a body's pose; measured
+#: 1.09 kB a tick for the UR5), beyond the recording's fixed part (the arm's meshes).
+TABLE_BYTES_FIXED, TABLE_BYTES_PER_JOINT, RECORDING_BYTES_PER_JOINT = 100, 70, 190
+#: A recording larger than this [bytes] is announced before the run, with ``output.record_every``.
+LARGE_RECORDING = 500e6
 
 
-def output_estimate(scenario: Scenario) -> int:
+def recording_estimate(scenario: Scenario) -> int:
+    """About how many bytes ``recording.rrd`` takes (every ``output.record_every``-th tick)."""
+    ticks = scenario.sim.duration / scenario.sim.control_period / scenario.output.record_every
+    return int(ticks * RECORDING_BYTES_PER_JOINT * len(scenario.joint_names))
+
+
+def output_estimate(scenario: Scenario, recording: bool = True) -> int:
     """About how many bytes a run's files take (checked against the free space before simulating)."""
     ticks = scenario.sim.duration / scenario.sim.control_period
-    return int(ticks * (OUTPUT_BYTES_FIXED + OUTPUT_BYTES_PER_JOINT * len(scenario.joint_names)))
+    table = ticks * (TABLE_BYTES_FIXED + TABLE_BYTES_PER_JOINT * len(scenario.joint_names))
+    recorded = recording_estimate(scenario) if recording else 0
+    return int(table if scenario.output.timeseries else 0) + recorded
 
 
 def build_simulation(scenario: Scenario) -> Simulation:
@@ -165,13 +176,20 @@ def integration_error(scenario: Scenario, columns: Mapping[str, np.ndarray]) -> 
     sim = scenario.sim
     half = dataclasses.replace(scenario, sim=dataclasses.replace(sim, timestep=sim.timestep / 2.0))
     simulation = build_simulation(half)
-    outcome = simulation.run()
+    outcome = simulation.run(sink=Thinned(OVERVIEW_ROWS))  # a long run: on the overview's ticks
     joints = simulation.robot.joint_names
     fine = timeseries_columns(outcome.log, joints)
     out: dict[str, Any] = {"timestep_s": sim.timestep, "metrics": {}}
     if outcome.status != "ok":
         out["half_step_status"] = outcome.status
         return out
+    # the ticks both runs kept (all of them, unless the run is longer than the overview)
+    period = simulation.control_period
+    _, here, there = np.intersect1d(
+        np.rint(np.asarray(columns["time"]) / period), np.rint(fine["time"] / period), return_indices=True
+    )
+    columns = {k: np.asarray(v)[here] for k, v in columns.items()}
+    fine = {k: v[there] for k, v in fine.items()}
     coarse_e, fine_e = _errors(columns, joints), _errors(fine, joints)
     pairs = (("joint", ("rms_error", "max_abs_error")), ("ee", ("ee_rms_error", "ee_max_error")))
     for kind, (rms_key, max_key) in pairs:
@@ -227,20 +245,31 @@ def run_scenario(
     step = step or _no_step
     scenario = source if isinstance(source, Scenario) else load_scenario(source, overrides)
     out = Path(out_dir) if out_dir is not None else None
+    record = scenario.output.rerun if rerun is None else rerun
     directory = None
     if out is not None:  # checked, locked and cleared before anything is simulated
-        directory = RunDirectory(out, overwrite=overwrite, estimate_bytes=output_estimate(scenario))
+        estimate = output_estimate(scenario, record)
+        directory = RunDirectory(out, overwrite=overwrite, estimate_bytes=estimate)
         directory.claim()
+        size = recording_estimate(scenario)
+        if record and size > LARGE_RECORDING:
+            every = scenario.output.record_every * math.ceil(size / (LARGE_RECORDING / 5))
+            warnings.warn(
+                f"recording.rrd will take about {size / 1e6:.0f} MB ({scenario.sim.duration:g} s, every "
+                f"{scenario.output.record_every} tick(s)): output.record_every: {every} (--set) logs every "
+                f"{every}th tick, --no-rerun none; the table and the metrics keep every tick",
+                TrackctlWarning,
+                stacklevel=2,
+            )
     try:
-        result = _run(scenario, progress, step, out, live, check_step)
+        result = _run(scenario, progress, step, out, live, check_step, directory, record)
     except BaseException:
         if directory is not None:  # found before anything was written: leave no empty run directory
             directory.release(abandon=True)
         raise
     try:
         if directory is not None:
-            write_outputs(result, rerun=scenario.output.rerun if rerun is None else rerun, step=step,
-                          directory=directory)  # fmt: skip
+            write_outputs(result, rerun=record, step=step, directory=directory)
     finally:
         if directory is not None:
             directory.release()
@@ -254,9 +283,12 @@ def _run(
     out: Path | None,
     live: LiveSpec | None,
     check_step: bool,
+    directory: RunDirectory | None = None,
+    record: bool = False,
 ) -> RunResult:
     """Build, simulate and measure (the body of :func:`run_scenario` between the directory's claim and
-    the files)."""
+    the last files); with ``directory``, the table and (``record``) the recording are written as the
+    loop goes (:class:`~trackctl.output.stream.RunFiles`)."""
     step(f"building {Path(scenario.robot.model).name} and the reference")
     sim = build_simulation(scenario)
     robot, controller = sim.robot, sim.controller
@@ -274,7 +306,7 @@ def _run(
         view = LiveView(sim, scenario.name, live, space=controller.space)
         view.open()
     try:
-        result = _simulate(scenario, sim, progress, step, hints, out, view)
+        result = _simulate(scenario, sim, progress, step, hints, out, view, directory, record)
     finally:
         if view is not None and (view.spec.mode != "web" or sys.exc_info()[0] is not None):
             view.close()  # a web view keeps serving the finished run until the caller closes it
@@ -293,13 +325,45 @@ def _simulate(
     hints: list[str],
     out: Path | None,
     view: LiveView | None,
+    directory: RunDirectory | None = None,
+    record: bool = False,
 ) -> RunResult:
-    """The loop and what is computed from it: metrics, columns, the live view's last rows."""
+    """The loop and what is computed from it: metrics, columns, the live view's last rows; with
+    ``directory``, the files as the loop goes (a run with hooks: after it)."""
     robot, controller = sim.robot, sim.controller
-    step("simulating")
-    outcome = sim.run(progress, watch=view.watch if view is not None else None)
+    files = None
+    if directory is not None:
+        files = RunFiles(directory, robot, name=scenario.name, table=scenario.output.timeseries,
+                         recording=record, space=controller.space,
+                         record_every=scenario.output.record_every)  # fmt: skip
+        files.open()
+    try:
+        result = _measure(scenario, sim, progress, step, hints, out, view, files)
+    except BaseException as exc:
+        if files is not None:
+            files.abort(exc)  # an OSError: the one-line error naming the file
+        raise
+    return result
+
+
+def _measure(
+    scenario: Scenario,
+    sim: Simulation,
+    progress: Callable[[float], None] | None,
+    step: Callable[[str], None],
+    hints: list[str],
+    out: Path | None,
+    view: LiveView | None,
+    files: RunFiles | None,
+) -> RunResult:
+    robot, controller = sim.robot, sim.controller
+    # the hooks' columns and metrics come at the end, over the whole run: such a run is written after it
+    streamed = files is not None and not sim.hooks
+    step("simulating" if not streamed else "simulating and writing the files")
+    outcome = sim.run(progress, watch=view.watch if view is not None else None,
+                      sink=files if streamed else None)  # fmt: skip
     step("computing the metrics")
-    log = outcome.log
+    log, ticks = outcome.log, outcome.sim_steps // sim.substeps
     # the controller's own answers after the run: a plug-in failing here fails the run, nothing is lost
     extra = _ask(outcome, "metrics", controller.metrics, {})
     section = {"type": plugins.absolute(scenario.controller.type, scenario.base_dir)}
@@ -311,8 +375,12 @@ def _simulate(
         "space": controller.space,
         "status": outcome.status,
     }
-    metrics.update(compute_metrics(log, robot.joint_names, robot.drives))
-    metrics.update(sim.extra_metrics(log.rows))  # loop hooks, e.g. lyapunov_nonincreasing (9.7)
+    if streamed:
+        assert files is not None
+        metrics.update(files.summary())  # of every tick: the log is the overview (RunFiles)
+    else:
+        metrics.update(compute_metrics(log, robot.joint_names, robot.drives))
+    metrics.update(sim.extra_metrics(ticks))  # loop hooks, e.g. lyapunov_nonincreasing (9.7)
     metrics.update(sim.reference_metrics)  # notes on the 9.6.1 conversion, e.g. ik_max_position_residual
     metrics.update(extra)  # the controller's own, e.g. singular_fraction
     sim_time = outcome.sim_steps * robot.model.opt.timestep
@@ -337,7 +405,10 @@ def _simulate(
     metrics["units"] = units_table(metrics, joint_units, declared)  # the unit of every numeric metric
     metrics[TIMING] = timing_section(sim_time, outcome.wall_time_s)  # the only part that varies
     columns = timeseries_columns(log, robot.joint_names)
-    columns.update(sim.extra_columns(log.rows))  # disturbance/<joint>, q_meas/<joint>, lyapunov/V, ...
+    columns.update(sim.extra_columns(ticks))  # disturbance/<joint>, q_meas/<joint>, lyapunov/V, ...
+    if files is not None and not streamed:  # the whole run as one block
+        step("writing the files")
+        files.write(columns, log.qpos, body_poses(log))
     if view is not None:  # the rest of the run, and what only the end knows (the whole ee path)
         view.finish(columns, log.qpos)
     return RunResult(
@@ -351,6 +422,7 @@ def _simulate(
         resolved_controller=section,
         warnings=hints,
         view=view if view is not None and view.spec.mode == "web" and view.rec is not None else None,
+        stream=files,
     )
 
 
@@ -390,8 +462,9 @@ def write_outputs(
     directory: RunDirectory | None = None,
 ) -> None:
     """Write scenario.resolved.yaml, timeseries.parquet, recording.rrd and, last, metrics.json, each under a
-    temporary name renamed when complete (``step`` is told before the two that take time: the table and
-    the recording; ``directory``: the claimed run directory, else it is claimed here)."""
+    temporary name renamed when complete (``directory``: the claimed run directory, else it is claimed
+    here). A result of :func:`run_scenario` with ``out_dir`` had its table and recording written as it
+    ran (``result.stream``): they are finished here; otherwise they are written now."""
     out = result.out_dir
     if out is None:
         raise ValueError("write_outputs needs a result with out_dir set")
@@ -404,30 +477,27 @@ def write_outputs(
     with directory.write(path.name) as part:
         part.write_text(dump_yaml(resolved_mapping(result)), encoding="utf-8")
     files.append(path)
-    if result.scenario.output.timeseries:
-        step("writing timeseries.parquet")
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        path = out / "timeseries.parquet"
-        table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in result.timeseries.items()})
-        # what the columns describe: the controller's declared space (read by compare, no plug-in code run)
-        table = table.replace_schema_metadata({SPACE_KEY: result.controller.space})
-        with directory.write(path.name) as part:
-            pq.write_table(table, part)
-        files.append(path)
-    if rerun:
-        step("writing recording.rrd")
-        path = out / "recording.rrd"
-        events = []
-        if result.outcome.status != "ok":
-            o = result.outcome
-            events.append(
-                (float((o.failed_time if o.failure else o.diverged_time) or 0.0), divergence_message(result))
-            )
-        with directory.write(path.name) as part:
-            _write_recording(result, part, events)
-        files.append(path)
+    stream = result.stream
+    if stream is None:  # a result simulated without its directory: the files from its columns
+        stream = RunFiles(directory, result.robot, name=result.scenario.name,
+                          table=result.scenario.output.timeseries, recording=rerun,
+                          space=result.controller.space,
+                          record_every=result.scenario.output.record_every)  # fmt: skip
+        stream.open()
+        try:
+            stream.write(result.timeseries, result.outcome.log.qpos, body_poses(result.outcome.log))
+        except BaseException as exc:
+            stream.abort(exc)
+            raise
+    events = []
+    if result.outcome.status != "ok":
+        o = result.outcome
+        events.append(
+            (float((o.failed_time if o.failure else o.diverged_time) or 0.0), divergence_message(result))
+        )
+    step("finishing the files")
+    files += stream.close(events)
+    result.stream = None
     path = out / "metrics.json"
     with directory.write(path.name) as part:  # last: it marks the run complete
         part.write_text(
@@ -435,32 +505,6 @@ def write_outputs(
         )
     files.append(path)
     result.files = files
-
-
-def _write_recording(result: RunResult, path: Path, events: list[tuple[float, str]]) -> None:
-    """``recording.rrd`` of ``result`` at ``path`` (with ``events``: the divergence, if any)."""
-    from trackctl.output.recording import write_recording
-
-    write_recording(
-        path,
-        recording_name=f"trackctl/{result.scenario.name}",
-        model=result.robot.model,
-        times=result.timeseries["time"],
-        columns={k: v for k, v in result.timeseries.items() if k != "time"},
-        joint_names=result.robot.joint_names,
-        qpos=result.outcome.log.qpos,
-        events=events,
-        body_poses=_body_poses(result.outcome.log),
-        space=result.controller.space,
-        voltage_drives=any(d.mode == "voltage" for d in result.robot.drives),
-    )
-
-
-def _body_poses(log: Any) -> tuple[np.ndarray, np.ndarray] | None:
-    """The body poses the loop logged, for the recording (None: it computes them from qpos)."""
-    if log.body_xpos is None or log.body_xquat is None:
-        return None
-    return log.body_xpos, log.body_xquat
 
 
 def divergence_message(result: RunResult) -> str:

@@ -32,9 +32,9 @@ import numpy as np
 
 from trackctl.errors import ConfigError, TrackctlError
 from trackctl.output.golden import flatten_metrics
+from trackctl.output.stream import SPACE_KEY
 from trackctl.output.style import PALETTE, hex_color
 from trackctl.output.tables import TASK_METRICS, fmt, text_table
-from trackctl.run import SPACE_KEY
 from trackctl.scenario.expect import METRICS, TIMING
 
 __all__ = ["CompareTable", "RunData", "compare_table", "load_run", "run_compare", "write_compare"]

@@ -28,10 +28,6 @@ def timing_section(sim_time_s: float, wall_time_s: float) -> dict[str, float]:
     return {"wall_time_s": wall_time_s, "real_time_factor": factor}
 
 
-def _rms(a: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(a)))) if a.size else float("nan")
-
-
 def saturation_mask(log: Log, drives: Sequence[DriveConfig]) -> np.ndarray:
     """(rows, joints) True where a drive sits at its voltage or current limit."""
     mask = np.zeros_like(log.voltage, dtype=bool)
@@ -45,30 +41,72 @@ def saturation_mask(log: Log, drives: Sequence[DriveConfig]) -> np.ndarray:
 
 def compute_metrics(log: Log, joint_names: Sequence[str], drives: Sequence[DriveConfig]) -> dict[str, Any]:
     """Tracking and drive metrics: errors in [rad] ([m] for slides), peaks in [V], [A], [N·m]."""
-    err = log.q_des - log.q
-    rows = log.rows
-    per_joint = {name: _rms(err[:, j]) for j, name in enumerate(joint_names)}
-    final = err[-1] if rows else np.full(len(joint_names), np.nan)
-    metrics: dict[str, Any] = {
-        "rms_error": _rms(err),
-        "rms_error_per_joint": per_joint,
-        "max_abs_error": float(np.max(np.abs(err))) if rows else float("nan"),
-        "max_abs_error_per_joint": {n: float(np.max(np.abs(err[:, j]))) if rows else float("nan")
-                                    for j, n in enumerate(joint_names)},
-        "final_error": float(np.max(np.abs(final))),
-        "final_error_per_joint": {n: float(final[j]) for j, n in enumerate(joint_names)},
-        "peak_voltage": float(np.max(np.abs(log.voltage))) if rows else 0.0,
-        "peak_current": float(np.max(np.abs(log.current))) if rows else 0.0,
-        "peak_torque": float(np.max(np.abs(log.torque))) if rows else 0.0,
-        "saturated_fraction": float(np.mean(saturation_mask(log, drives))) if rows else 0.0,
-    }  # fmt: skip
-    errors = ee_errors(log)
-    if errors is not None:  # 9.6: task-space tracking of the ee site
-        position, orientation = errors
-        metrics["ee_rms_error"] = _rms(position)
-        metrics["ee_max_error"] = float(np.max(position)) if rows else float("nan")
-        metrics["ee_rms_orientation_error"] = _rms(orientation)
-    return metrics
+    metrics = MetricsAccumulator(joint_names, drives)
+    metrics.add(log)
+    return metrics.result()
+
+
+class MetricsAccumulator:
+    """The metrics of :func:`compute_metrics` over a log given block by block, in order (a streamed
+    run, :mod:`trackctl.output.stream`): sums of squares, maxima and the last row, never the rows."""
+
+    def __init__(self, joint_names: Sequence[str], drives: Sequence[DriveConfig]) -> None:
+        self.joint_names, self.drives = tuple(joint_names), tuple(drives)
+        nj = len(self.joint_names)
+        self.rows = 0
+        self.square = np.zeros(nj)  # Σ e² per joint
+        self.max_abs = np.zeros(nj)
+        self.final = np.full(nj, np.nan)
+        self.peaks = np.zeros(3)  # |U|, |i|, |τ|
+        self.saturated = 0
+        self.task: list[float] | None = None  # Σ |ΔX|², max |ΔX|, Σ angle², rows
+
+    def add(self, log: Log) -> None:
+        """One more block of the log."""
+        if not log.rows:
+            return
+        err = log.q_des - log.q
+        self.rows += log.rows
+        self.square += np.sum(np.square(err), axis=0)
+        np.maximum(self.max_abs, np.max(np.abs(err), axis=0), out=self.max_abs)
+        self.final = err[-1].copy()
+        for k, signal in enumerate((log.voltage, log.current, log.torque)):
+            self.peaks[k] = max(self.peaks[k], float(np.max(np.abs(signal))))
+        self.saturated += int(np.count_nonzero(saturation_mask(log, self.drives)))
+        errors = ee_errors(log)
+        if errors is not None:  # 9.6: task-space tracking of the ee site
+            position, orientation = errors
+            task = self.task if self.task is not None else [0.0, 0.0, 0.0, 0.0]
+            task[0] += float(np.sum(np.square(position)))
+            task[1] = max(task[1], float(np.max(position)))
+            task[2] += float(np.sum(np.square(orientation)))
+            task[3] += len(position)
+            self.task = task
+
+    def result(self) -> dict[str, Any]:
+        """The metrics of the blocks added so far (NaN errors and zero peaks before any row)."""
+        names, n = self.joint_names, self.rows
+        nan = float("nan")
+        per_joint = {name: float(np.sqrt(self.square[j] / n)) if n else nan for j, name in enumerate(names)}
+        max_abs = {name: float(self.max_abs[j]) if n else nan for j, name in enumerate(names)}
+        metrics: dict[str, Any] = {
+            "rms_error": float(np.sqrt(np.sum(self.square) / (n * len(names)))) if n and names else nan,
+            "rms_error_per_joint": per_joint,
+            "max_abs_error": float(np.max(self.max_abs)) if n and names else nan,
+            "max_abs_error_per_joint": max_abs,
+            "final_error": float(np.max(np.abs(self.final))) if names else nan,
+            "final_error_per_joint": {name: float(self.final[j]) for j, name in enumerate(names)},
+            "peak_voltage": float(self.peaks[0]),
+            "peak_current": float(self.peaks[1]),
+            "peak_torque": float(self.peaks[2]),
+            "saturated_fraction": self.saturated / (n * len(names)) if n and names else 0.0,
+        }
+        if self.task is not None:
+            square, peak, angle, rows = self.task
+            metrics["ee_rms_error"] = float(np.sqrt(square / rows))
+            metrics["ee_max_error"] = peak
+            metrics["ee_rms_orientation_error"] = float(np.sqrt(angle / rows))
+        return metrics
 
 
 def ee_errors(log: Log) -> tuple[np.ndarray, np.ndarray] | None:

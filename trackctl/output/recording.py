@@ -12,6 +12,7 @@ The entity layout is described by :data:`ENTITY_PATHS`; other code (and the test
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import os
 import re
@@ -42,6 +43,7 @@ __all__ = [
     "JOINT_SIGNALS",
     "TIMELINE",
     "LoggedRun",
+    "RecordingWriter",
     "SeriesStyle",
     "application_id",
     "body_entity_names",
@@ -179,18 +181,84 @@ def write_recording(
     Raises:
         ValueError: If the arrays' shapes do not agree.
     """
-    t, q, series = _validated(model, times, columns, qpos)
-    poses = _validated_poses(model, t.shape[0], body_poses)
-    # A stream of its own (not the global one): safe to use several times in one process.
-    rec = rr.RecordingStream(application_id(recording_name))
-    rec.save(path)
+    writer = RecordingWriter(
+        path, recording_name=recording_name, model=model, joint_names=joint_names, space=space,
+        voltage_drives=voltage_drives,
+    )  # fmt: skip
     try:
-        rec.send_recording_name(recording_name)
-        logged = _log_run(rec, model, t, q, series, joint_names, events, "", poses)
-        rec.send_blueprint(run_blueprint(logged, space, voltage_drives), make_active=True, make_default=True)
-        rec.flush()
+        writer.add(times, columns, qpos, body_poses)
+        writer.close(events)
     finally:
-        rec.disconnect()
+        writer.disconnect()
+
+
+class RecordingWriter:
+    """One run's ``.rrd`` written block by block as the run goes (:mod:`trackctl.output.stream`): the
+    first block with the arm's geometry, the styles and the camera, the next ones as continuations
+    (only what changes over ``sim_time``); :meth:`close` adds the whole ee path, the events and the
+    blueprint. Arguments as in :func:`write_recording`."""
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        recording_name: str,
+        model: mujoco.MjModel,
+        joint_names: Sequence[str],
+        space: str = "joint",
+        voltage_drives: bool = True,
+    ) -> None:
+        self.model, self.joint_names = model, tuple(joint_names)
+        self.space, self.voltage_drives = space, voltage_drives
+        # A stream of its own (not the global one): safe to use several times in one process.
+        self.rec: rr.RecordingStream | None = rr.RecordingStream(application_id(recording_name))
+        self.rec.save(path)
+        self.rec.send_recording_name(recording_name)
+        self.logged: LoggedRun | None = None
+        self.blocks = 0
+
+    def add(
+        self,
+        times: np.ndarray,
+        columns: Mapping[str, np.ndarray],
+        qpos: np.ndarray,
+        body_poses: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """The next samples of the run (ValueError if the arrays' shapes do not agree)."""
+        assert self.rec is not None, "RecordingWriter.add after close"
+        t, q, series = _validated(self.model, times, columns, qpos)
+        poses = _validated_poses(self.model, t.shape[0], body_poses)
+        logged = _log_run(self.rec, self.model, t, q, series, self.joint_names, (), "", poses,
+                          more_of=self.logged)  # fmt: skip
+        if self.logged is None:
+            self.logged = logged
+        self.blocks += 1
+
+    def close(
+        self,
+        events: Sequence[tuple[float, str]] = (),
+        path: tuple[np.ndarray | None, np.ndarray | None] | None = None,
+    ) -> None:
+        """``events``, the blueprint and, when the run came in several blocks, the whole ee path ``path``
+        (ee, ee_des: (N, 3) [m], e.g. every k-th tick; the first block drew its own); flushed."""
+        assert self.rec is not None and self.logged is not None, "RecordingWriter.close before add"
+        if self.blocks > 1 and path is not None:
+            strips = ee_path(*path)
+            if strips is not None:
+                self.rec.log("/world/ee_path", strips, static=True)
+        if events:
+            _log_events(self.rec, events, "")
+        blueprint = run_blueprint(
+            dataclasses.replace(self.logged, has_events=bool(events)), self.space, self.voltage_drives
+        )
+        self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
+        self.rec.flush()
+
+    def disconnect(self) -> None:
+        """End the stream (the file is complete after :meth:`close`)."""
+        if self.rec is not None:
+            self.rec.disconnect()
+            self.rec = None
 
 
 @dataclass(frozen=True)

@@ -53,12 +53,12 @@ def prepare_reference(
     """
     if is_cartesian(trajectory):
         bound = trajectory.bind(robot, ik_options)
-        task = bound.task(times)
+        path = bound.task(times)
         q, dq, ddq = bound.evaluate(times)
         report = bound.ik_report
         metrics = report.metrics() if report is not None else {}
         q, dq, ddq = (np.ascontiguousarray(a) for a in (q, dq, ddq))
-        return PreparedReference(q, dq, ddq, task, metrics)
+        return PreparedReference(q, dq, ddq, path, metrics)
     if ik_options is not None:
         raise ConfigError(
             "controller.type",

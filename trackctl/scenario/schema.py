@@ -28,6 +28,7 @@ from trackctl.config import (
     check_keys,
     join,
     name_from_file,
+    param,
     parse_dataclass,
     require_mapping,
     to_bool,
@@ -119,6 +120,7 @@ class OutputConfig:
 
     rerun: bool = True  # write recording.rrd
     timeseries: bool = True  # write timeseries.parquet
+    record_every: int = param(1, doc="recording.rrd logs every k-th control tick (the table: all)", ge=1)
 
 
 @dataclass(frozen=True)

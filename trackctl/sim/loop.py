@@ -46,46 +46,9 @@ from trackctl.scenario.reference import prepare_reference
 from trackctl.sim.arena import ArenaRows, arena_view
 from trackctl.sim.drive import CommandMap, drive_signals
 from trackctl.sim.hooks import Actuation, Disturbance, Hook, Monitor, RunInfo, Sensor
+from trackctl.sim.log import BLOCK_TICKS, Collect, Log, LogSink
 from trackctl.sim.poses import site_path, site_pose
 from trackctl.sim.robot import Robot
-
-
-@dataclass
-class Log:
-    """Time series, one row per control update (arrays of shape (rows, n_joints))."""
-
-    time: np.ndarray
-    q: np.ndarray
-    dq: np.ndarray
-    q_des: np.ndarray
-    dq_des: np.ndarray
-    ddq_des: np.ndarray
-    torque: np.ndarray  # joint-side motor torque gear·K·i [N·m]
-    voltage: np.ndarray  # terminal voltage [V]
-    current: np.ndarray  # armature current [A]
-    command: np.ndarray  # controller output (V or N·m per joint)
-    qpos: np.ndarray  # full qpos for 3D playback
-    ee: np.ndarray | None  # (rows, 3) site ``ee`` position [m]
-    rows: int  # valid rows (less than allocated when the run diverged)
-    ee_quat: np.ndarray | None = None  # (rows, 4) site ``ee`` orientation [w, x, y, z]
-    ee_des: np.ndarray | None = None  # (rows, 3) desired ee position [m] (task reference, 9.6)
-    ee_quat_des: np.ndarray | None = None  # (rows, 4) desired ee orientation [w, x, y, z]
-    body_xpos: np.ndarray | None = None  # (rows, nbody, 3) body positions at each tick [m]
-    body_xquat: np.ndarray | None = None  # (rows, nbody, 4) body orientations [w, x, y, z]
-
-    def truncate(self) -> Log:
-        """The log cut to its valid rows."""
-        n = self.rows
-
-        def cut(a: np.ndarray | None) -> np.ndarray | None:
-            return None if a is None else a[:n]
-
-        return Log(
-            self.time[:n], self.q[:n], self.dq[:n], self.q_des[:n], self.dq_des[:n], self.ddq_des[:n],
-            self.torque[:n], self.voltage[:n], self.current[:n], self.command[:n], self.qpos[:n],
-            cut(self.ee), n, cut(self.ee_quat), cut(self.ee_des), cut(self.ee_quat_des),
-            cut(self.body_xpos), cut(self.body_xquat),
-        )  # fmt: skip
 
 
 @dataclass
@@ -211,6 +174,7 @@ class Simulation:
         self._arena_rows: tuple[tuple[tuple[str, ...], int], ArenaRows] | None = None
         self._roller: Any = None
         self._logged: tuple[ArenaRows, bool, np.ndarray] | None = None  # the run's rows, for log_rows
+        self._base = 0  # the tick of the first row in the log buffer (the loop's blocks)
 
     def reset(self) -> None:
         """Arm at rest at the trajectory's initial configuration."""
@@ -231,12 +195,12 @@ class Simulation:
         return bool(w[self._WARNINGS[0][0]].number or w[self._WARNINGS[1][0]].number
                     or w[self._WARNINGS[2][0]].number or w[self._WARNINGS[3][0]].number)  # fmt: skip
 
-    def _diagnose(self, outcome: Outcome) -> None:
-        """Fill in when, which joint and why the run became unstable (MuJoCo's warning info)."""
+    def _diagnose(self, outcome: Outcome, rows: int) -> None:
+        """Fill in when, which joint and why the run became unstable after ``rows`` ticks (MuJoCo's
+        warning info)."""
         d, robot = self.data, self.robot
         outcome.diverged = True
         # the end of the tick that raised the warning (d.time restarts when MuJoCo resets the data)
-        rows = outcome.log.rows
         outcome.diverged_time = float(self.times[rows - 1] + self.control_period) if rows else float(d.time)
         joint = robot.joint_names[0]
         for index, kind, text in self._WARNINGS:
@@ -292,13 +256,16 @@ class Simulation:
         *,
         log: bool = True,
         watch: Callable[[int], None] | None = None,
+        sink: LogSink | None = None,
     ) -> Outcome:
         """Run to the end, until divergence or until the law raises; return the log and how it ended.
 
         ``progress`` gets the fraction done and ``watch`` the ticks done, after every chunk of about
-        1/200 of the run (a live view reads them with :meth:`log_rows`). ``log=False`` skips the
-        per-tick logging (the outcome's log then has the reference and zeros): only for measuring
-        what logging costs (``trackctl bench``).
+        1/200 of the run (a live view reads them with :meth:`log_rows`). The log goes to ``sink`` in
+        blocks of at most :data:`~trackctl.sim.log.BLOCK_TICKS` ticks as the run goes (default
+        :class:`~trackctl.sim.log.Collect`: the whole log); the outcome holds ``sink.log()``.
+        ``log=False`` skips the per-tick logging (the outcome's log then has the reference and zeros):
+        only for measuring what logging costs (``trackctl bench``).
         """
         self.reset()
         # MuJoCo's default warning handler prints and appends to ./MUJOCO_LOG.TXT; collect
@@ -307,7 +274,7 @@ class Simulation:
         previous_handler = mujoco.get_mju_user_warning()
         mujoco.set_mju_user_warning(warnings.append)
         try:
-            outcome = self._loop(progress, log, watch)
+            outcome = self._loop(progress, log, watch, sink if sink is not None else Collect())
         finally:
             mujoco.set_mju_user_warning(previous_handler)
         if warnings and outcome.diverged:
@@ -486,7 +453,7 @@ class Simulation:
         if actuation or monitors or logging_more:
             convert_in_post = to_ctrl
 
-            def post(i: int) -> None:
+            def post(i: int, row: int) -> None:  # row: the tick's row of the log buffer
                 for hook in actuation:  # e.g. a control delay
                     hook.transmit(i, command)
                 for monitor in monitors:
@@ -494,7 +461,7 @@ class Simulation:
                 if convert_in_post is not None:
                     convert_in_post()
                 for buf, span in logging_more:
-                    buf[i] = span
+                    buf[row] = span
 
             to_ctrl = None
 
@@ -508,9 +475,9 @@ class Simulation:
         )
         if copy_force or substeps > 1 or logs_torque:
 
-            def hold(i: int) -> None:
+            def hold(i: int, row: int) -> None:
                 if copy_force:
-                    force_rows[i] = force
+                    force_rows[row] = force
                 for _ in range(substeps - 1):  # zero-order hold of the command
                     if disturb is None:
                         step(m, d)
@@ -565,14 +532,19 @@ class Simulation:
         if self._logged is None:
             raise RuntimeError("log_rows: no logged run in progress")
         arena, sensed, force_rows = self._logged
+        base = self._base  # the tick of the buffer's first row: older ticks went to the sink
+        if first < base:
+            first += -(-(base - first) // stride) * stride  # on the same grid
+        first, last = first - base, max(last - base, first - base)
         signals = self._signals(arena, first, last - first, sensed, force_rows, stride)
-        return self._log(len(signals["qpos"]), signals, first, stride)
+        return self._log(len(signals["qpos"]), signals, first + base, stride)
 
     def _loop(
         self,
         progress: Callable[[float], None] | None,
         logging: bool,
-        watch: Callable[[int], None] | None = None,
+        watch: Callable[[int], None] | None,
+        sink: LogSink,
     ) -> Outcome:
         m, d, robot = self.model, self.data, self.robot
         rows, substeps = self.n_ticks, self.substeps
@@ -581,7 +553,11 @@ class Simulation:
         except ConfigError:
             raise
         except Exception as exc:  # the controller's start (a plug-in's own code) raised: nothing ran
-            failed = Outcome(self._log(0, None), 0, 0.0, failure=_one_line(exc), failed_time=0.0)
+            empty = self._log(0, None)
+            if logging:
+                sink.add(empty, 0)
+                empty = sink.log()
+            failed = Outcome(empty, 0, 0.0, failure=_one_line(exc), failed_time=0.0)
             failed.failed_in = self._culprit(exc)
             return failed
         tick: Callable[[int], None]
@@ -589,6 +565,9 @@ class Simulation:
             if not self.hooks:
                 outcome = self._rollout(bound.law.ctrl, progress, logging)
                 if outcome is not None:
+                    if logging:  # stepped in C, logged whole: one block
+                        sink.add(outcome.log, 0)
+                        outcome.log = sink.log()
                     return outcome
             table_rows, ctrl_full = list(bound.law.ctrl), d.ctrl
 
@@ -604,17 +583,28 @@ class Simulation:
         # the last step's torque, not the first's: then actuator_force is copied after mj_step2.
         sensed = robot.force_sensors is not None and substeps == 1
         names = ["qpos", "qvel", "ctrl", "act"] + (["xpos", "xquat"] if self.log_bodies else [])
-        arena = self._arena(names + (["sensordata"] if sensed else []), rows + 1 if logging else 0)
+        # The rows go to the sink in blocks of BLOCK_TICKS ticks: the buffer holds one block and a chunk.
+        chunk = min(max(1, rows // 200), BLOCK_TICKS)  # progress reports, and where a block may end
+        capacity = min(rows, BLOCK_TICKS) + chunk + 1
+        arena = self._arena(names + (["sensordata"] if sensed else []), capacity if logging else 0)
         pairs = arena.pairs if logging else []
         one_span = len(pairs) == 1
         buf0, span0 = pairs[0] if one_span else (np.zeros((1, 1)), np.zeros(1))
         copy_force = logging and not sensed
-        force_rows = np.zeros((rows if copy_force else 0, m.nactuator))
+        force_rows = np.zeros((capacity if copy_force else 0, m.nactuator))
         pre, post, to_ctrl, hold = self._stages(bound, [] if one_span else pairs, copy_force, force_rows)
         probe, clear = self._warning_probe()
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        chunk = max(1, rows // 200)  # progress reports
         self._logged = (arena, sensed, force_rows) if logging else None  # log_rows reads them meanwhile
+        base = self._base = 0  # the tick of the buffer's first row
+
+        def emit(count: int) -> None:  # the buffer's first ``count`` rows, ticks base …, to the sink
+            block = self._log(count, self._signals(arena, 0, count, sensed, force_rows), base)
+            try:
+                sink.add(block, base)
+            except Exception as exc:  # the run's (e.g. a full disk), not the law's: it ends the run
+                raise _SinkFailed(exc) from exc
+
         done, i = 0, 0
         diverged = interrupted = False
         failure, culprit = "", ""
@@ -628,14 +618,14 @@ class Simulation:
                         pre(i)
                     tick(i)
                     if post is not None:
-                        post(i)
+                        post(i, i - base)
                     if to_ctrl is not None:
                         to_ctrl()
                     if one_span:
-                        buf0[i] = span0
+                        buf0[i - base] = span0
                     step2(m, d)
                     if hold is not None:
-                        hold(i)
+                        hold(i, i - base)
                     if probe.raw != clear:
                         diverged = True
                         done = i + 1
@@ -647,6 +637,19 @@ class Simulation:
                     progress(last / rows)
                 if watch is not None:
                     watch(last)
+                if logging and last - base >= BLOCK_TICKS and last < rows:
+                    # a block is full: all but the last tick (whose drive torque comes with the next
+                    # row) to the sink; that tick's row starts the buffer again
+                    keep = last - 1 - base
+                    emit(keep)
+                    for buf, _ in pairs:
+                        buf[0] = buf[keep]
+                    if copy_force:
+                        force_rows[0] = force_rows[keep]
+                    base = self._base = last - 1
+        except _SinkFailed as failed:
+            self._logged = None
+            raise failed.error from None
         except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, which the CLI turns into it): keep what was done
             done, interrupted = i, True
             self._dist_acc[:] = 0.0
@@ -655,17 +658,19 @@ class Simulation:
             failure, culprit = _one_line(exc), self._culprit(exc)
             self._dist_acc[:] = 0.0
         if logging and sensed:  # what arrives a tick late: the last tick's torque
-            arena.store("sensordata", done)
+            arena.store("sensordata", done - base)
         self._logged = None
-        signals = self._signals(arena, 0, done, sensed, force_rows) if logging else None
-        outcome = Outcome(self._log(done, signals), done * substeps, time.perf_counter() - start)
+        if logging:
+            emit(done - base)
+        wall = time.perf_counter() - start
+        outcome = Outcome(sink.log() if logging else self._log(done, None), done * substeps, wall)
         if interrupted:
             outcome.interrupted_time = float(self.times[done]) if done < rows else float(d.time)
         elif failure:
             outcome.failure, outcome.failed_in = failure, culprit
             outcome.failed_time = float(self.times[done]) if done < rows else float(d.time)
         elif diverged:
-            self._diagnose(outcome)
+            self._diagnose(outcome, done)
         return outcome
 
     def _culprit(self, exc: BaseException) -> str:
@@ -801,7 +806,7 @@ class Simulation:
                 signals["xpos"], signals["xquat"] = xpos, xquat
         outcome = Outcome(self._log(done, signals), done * substeps, time.perf_counter() - start)
         if diverged:
-            self._diagnose(outcome)
+            self._diagnose(outcome, done)
         return outcome
 
     def _replay(
@@ -826,6 +831,15 @@ class Simulation:
             if probe.raw != clear:
                 return i + 1
         return last
+
+
+class _SinkFailed(Exception):
+    """The log's sink raised (the run's files: a full disk): it ends the run as an error, not as the law's
+    failure."""
+
+    def __init__(self, error: Exception) -> None:
+        super().__init__(str(error))
+        self.error = error
 
 
 def _one_line(exc: BaseException) -> str:
