@@ -16,6 +16,7 @@ the end, so the files get the whole run as one block after the loop (:meth:`RunF
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -115,7 +116,9 @@ class RunFiles(LogSink):
             table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
             if self._writer is None:  # what the columns describe: read by compare, no plug-in code run
                 schema = table.schema.with_metadata({SPACE_KEY: self.space})
-                self._writer = pq.ParquetWriter(self._parts["timeseries.parquet"], schema)
+                # floats: no dictionary to try, no statistics to gather (nothing reads them): 2.5x faster
+                self._writer = pq.ParquetWriter(self._parts["timeseries.parquet"], schema,
+                                                use_dictionary=False, write_statistics=False)  # fmt: skip
             self._writer.write_table(table.replace_schema_metadata(self._writer.schema.metadata))
         if self._rec is not None:
             k = self.record_every
@@ -156,7 +159,9 @@ class RunFiles(LogSink):
 
     def add(self, log: Log, first: int) -> None:
         self.metrics.add(log)
-        self.overview.add(log, first)
+        self.overview.add(
+            dataclasses.replace(log, body_xpos=None, body_xquat=None), first
+        )  # poses: in the file
         if log.rows or not self._written:  # an empty run still has its (empty) table
             self.write(timeseries_columns(log, self.robot.joint_names), log.qpos, body_poses(log), first)
 

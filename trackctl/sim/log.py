@@ -133,9 +133,9 @@ class Thinned(LogSink):
         self._ticks.append(ticks[keep])
         while sum(len(t) for t in self._ticks) > self.cap:  # the grid of the doubled stride
             self.stride *= 2
-            whole, ticks = concatenate(self._blocks), np.concatenate(self._ticks)
-            keep = np.nonzero(ticks % self.stride == 0)[0]
-            self._blocks, self._ticks = [_rows(whole, keep)], [ticks[keep]]
+            keeps = [np.nonzero(t % self.stride == 0)[0] for t in self._ticks]
+            self._blocks = [_rows(b, k) for b, k in zip(self._blocks, keeps, strict=True)]
+            self._ticks = [t[k] for t, k in zip(self._ticks, keeps, strict=True)]
 
     def log(self) -> Log:
         if not self._blocks:

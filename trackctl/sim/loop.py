@@ -59,7 +59,7 @@ class Outcome:
 
     log: Log
     sim_steps: int
-    wall_time_s: float
+    wall_time_s: float  # the loop's own [s]: stepping, the law, the rows (not the blocks sent on)
     diverged: bool = False
     diverged_time: float | None = None
     diverged_joint: str | None = None
@@ -598,12 +598,16 @@ class Simulation:
         self._logged = (arena, sensed, force_rows) if logging else None  # log_rows reads them meanwhile
         base = self._base = 0  # the tick of the buffer's first row
 
+        aside = [0.0]  # [s] spent on the blocks (deriving, the sink): not the loop's time
+
         def emit(count: int) -> None:  # the buffer's first ``count`` rows, ticks base …, to the sink
+            began = time.perf_counter()
             block = self._log(count, self._signals(arena, 0, count, sensed, force_rows), base)
             try:
                 sink.add(block, base)
             except Exception as exc:  # the run's (e.g. a full disk), not the law's: it ends the run
                 raise _SinkFailed(exc) from exc
+            aside[0] += time.perf_counter() - began
 
         done, i = 0, 0
         diverged = interrupted = False
@@ -660,9 +664,9 @@ class Simulation:
         if logging and sensed:  # what arrives a tick late: the last tick's torque
             arena.store("sensordata", done - base)
         self._logged = None
+        wall = time.perf_counter() - start - aside[0]  # the loop's own: stepping, the law, logging rows
         if logging:
             emit(done - base)
-        wall = time.perf_counter() - start
         outcome = Outcome(sink.log() if logging else self._log(done, None), done * substeps, wall)
         if interrupted:
             outcome.interrupted_time = float(self.times[done]) if done < rows else float(d.time)

@@ -47,11 +47,17 @@ def site_path(
     model: mujoco.MjModel, site: int, qpos_adr: Sequence[int], q: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """X = kin(q) of ``site`` for every row of ``q`` (rows, n) [rad, m] over the joints at ``qpos_adr``
-    (other joints at ``qpos0``): position (rows, 3) [m] and orientation (rows, 4) [w, x, y, z]."""
-    rows = len(q)
+    (other joints at ``qpos0``): position (rows, 3) [m] and orientation (rows, 4) [w, x, y, z]. Rows
+    equal to the one before are not computed again."""
+    q = np.asarray(q, dtype=float).reshape(len(q), -1)
+    # once per distinct configuration: a reference that holds still (a step, the end of a move) repeats it
+    new = np.ones(len(q), dtype=bool)
+    new[1:] = np.any(q[1:] != q[:-1], axis=1)
+    distinct = q[new]
+    rows = len(distinct)
     data = mujoco.MjData(model)
     full = np.tile(model.qpos0, (rows, 1))
-    full[:, np.asarray(qpos_adr, dtype=int)] = q
+    full[:, np.asarray(qpos_adr, dtype=int)] = distinct
     body = int(model.site_bodyid[site])
     xpos, xquat = np.empty((rows, 3)), np.empty((rows, 4))
     live, body_pos, body_quat = data.qpos, data.xpos[body], data.xquat[body]
@@ -60,4 +66,6 @@ def site_path(
         mujoco.mj_kinematics(model, data)
         xpos[i] = body_pos
         xquat[i] = body_quat
-    return site_pose(model, site, xpos, xquat)
+    x, quat = site_pose(model, site, xpos, xquat)
+    which = np.cumsum(new) - 1  # each row's distinct configuration
+    return x[which], quat[which]
