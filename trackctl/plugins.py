@@ -23,9 +23,7 @@ configures it; errors name the field (``controller.kp``), or, for a nested contr
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import importlib
-import importlib.metadata
 import importlib.util
 import os
 import re
@@ -33,11 +31,14 @@ import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from trackctl.config import parse_dataclass
-from trackctl.controller import Controller, Plant
 from trackctl.errors import ConfigError, PluginError
+
+# The controller contract (MuJoCo, NumPy), the config parser (YAML) and importlib.metadata are imported
+# where they are used: `trackctl list` and `--no-plugins` need this module without them.
+if TYPE_CHECKING:
+    from trackctl.controller import Controller, Plant
 
 ENTRY_POINT_GROUP = "trackctl.controllers"
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -65,6 +66,8 @@ def _builtin() -> Mapping[str, str]:
 
 def entry_points() -> dict[str, tuple[str, str]]:
     """Installed plug-ins: name -> (``module:Class``, distribution)."""
+    import importlib.metadata
+
     out: dict[str, tuple[str, str]] = {}
     for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
         dist = ep.dist.name if ep.dist is not None else "?"
@@ -83,6 +86,8 @@ def _short(text: object, limit: int = 80) -> str:
 
 
 def _load_file(file: Path, path: str, ref: str) -> Any:
+    import hashlib
+
     resolved = file.resolve()
     key = hashlib.sha1(str(resolved).encode()).hexdigest()[:12]
     stem = re.sub(r"\W", "_", resolved.stem)
@@ -123,6 +128,8 @@ def _import(module_name: str, path: str, ref: str) -> Any:
 
 
 def _check_contract(cls: object, path: str, ref: str) -> type[Controller]:
+    from trackctl.controller import Controller
+
     if not isinstance(cls, type) or not issubclass(cls, Controller):
         raise PluginError(
             path,
@@ -191,6 +198,8 @@ def resolve(ref: str, base_dir: Path | None = None, path: str = "controller.type
         raise PluginError(path, f"expected {_FORMS}, got {_short(ref)}")
     cls = getattr(module, class_name, None)
     if cls is None:
+        from trackctl.controller import Controller
+
         found = sorted(
             k for k, v in vars(module).items() if isinstance(v, type) and issubclass(v, Controller)
         )
@@ -216,6 +225,8 @@ def build(
 ) -> Controller:
     """Parse ``raw`` (the ``controller:`` mapping without ``type``) into ``cls.Params`` and configure
     ``cls`` on ``plant``; a ConfigError names the field under ``path``."""
+    from trackctl.config import parse_dataclass
+
     try:
         params: Any = parse_dataclass(cls.Params, raw, "controller", n_joints=plant.n_joints)
         return cls(params, plant)

@@ -31,15 +31,14 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import mujoco
-import numpy as np
+# MuJoCo, NumPy and the simulator are imported where they are used: `trackctl bench --help` (and every
+# other command's parser, which declares this one's options) must not pay for them.
+if TYPE_CHECKING:
+    import numpy as np
 
-from trackctl.controller import EngineTable
-from trackctl.output.metrics import timeseries_columns
-from trackctl.scenario.schema import load_scenario
-from trackctl.sim.robot import Robot
+    from trackctl.sim.robot import Robot
 
 TIMESTEP = 0.0005  # [s] physics step of every case (the shipped arm scenarios' step)
 ROBOTS = ("ur5", "panda")
@@ -87,6 +86,8 @@ class Case:
 
 def cases(robots: Sequence[str], controllers: Sequence[str], steps: int) -> list[Case]:
     """The benchmark table for ``robots`` × ``controllers`` (controller types), ``steps`` physics steps."""
+    from trackctl.scenario.schema import load_scenario
+
     duration = steps * TIMESTEP
     sim = {"timestep": TIMESTEP, "control_period": TIMESTEP, "duration": duration}
     out: list[Case] = []
@@ -155,6 +156,7 @@ class Bench:
 
     def __init__(self, case: Case, out_dir: Path) -> None:
         from trackctl.run import build_simulation
+        from trackctl.scenario.schema import load_scenario
 
         scenario = load_scenario(case.scenario)
         self.case = case
@@ -170,6 +172,11 @@ class Bench:
     def _hold_ctrl(self) -> np.ndarray:
         """The constant ``ctrl`` of the raw run: an engine law's first row, or the command that holds
         the arm at rest against gravity at its initial configuration (CommandMap: τ → ctrl)."""
+        import mujoco
+        import numpy as np
+
+        from trackctl.controller import EngineTable
+
         m, robot = self.robot.model, self.robot
         self.sim.reset()
         law = self.sim.bind().law
@@ -187,6 +194,8 @@ class Bench:
 
     def raw(self) -> float:
         """(a): seconds per ``mj_step`` with constant controls, on a fresh data at the initial state."""
+        import mujoco
+
         m = self.robot.model
         d = mujoco.MjData(m)
         d.qpos[self.robot.qpos_adr] = self.q0
@@ -201,6 +210,7 @@ class Bench:
 
     def loop(self, *, log: bool = True, rerun: bool = True) -> tuple[float, bool]:
         """Seconds per physics step of the loop (and the columns, rerun file), and whether it diverged."""
+        from trackctl.output.metrics import timeseries_columns
         from trackctl.output.recording import write_recording
 
         sim, robot = self.sim, self.robot
@@ -248,6 +258,8 @@ def measure(
 
 def contacts(robots: Sequence[str], steps: int, repeats: int) -> list[dict[str, Any]]:
     """Raw ``mj_step`` with link-to-link contacts off (trackctl's default) and on, per robot."""
+    import mujoco
+
     out = []
     for robot in robots:
         waypoints, times = _WAYPOINTS[robot]
@@ -356,6 +368,9 @@ def cpu_model() -> str:
 
 def machine() -> dict[str, Any]:
     """CPUs, model, load and versions."""
+    import mujoco
+    import numpy as np
+
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     try:
         load = Path("/proc/loadavg").read_text(encoding="utf-8").split()[0]

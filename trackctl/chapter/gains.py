@@ -28,18 +28,28 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from trackctl.chapter import design
+from trackctl import catalog
 from trackctl.errors import ConfigError
-from trackctl.scenario.build import INTEGRATORS
-from trackctl.scenario.schema import SimConfig
-from trackctl.sim.disturbance import ConstantTorque, Delay
-from trackctl.sim.drive import DriveConfig
+
+# NumPy, the formulas and the simulator's modules (MuJoCo) are imported where they are used: the
+# command line declares this command's flags (add_arguments) for every command, --help included.
+if TYPE_CHECKING:
+    import numpy as np
+
+    from trackctl.chapter import design
+    from trackctl.scenario.schema import SimConfig
+    from trackctl.sim.drive import DriveConfig
+
+
+def _sim() -> type[SimConfig]:
+    """The scenario's ``sim:`` section, whose defaults are the design's."""
+    from trackctl.scenario.schema import SimConfig
+
+    return SimConfig
 
 
 @dataclass(frozen=True)
@@ -60,14 +70,16 @@ class GainsRequest:
     disturbance: float = 0.0  # T_e [N·m] at the motor shaft (load torque, 9.1.4)
     ramp: float | None = None  # A [rad/s]
     derivative: str = "measurement"
-    control_period: float = SimConfig.control_period
-    timestep: float = SimConfig.timestep
-    integrator: str = SimConfig.integrator
+    control_period: float = field(default_factory=lambda: _sim().control_period)
+    timestep: float = field(default_factory=lambda: _sim().timestep)
+    integrator: str = field(default_factory=lambda: _sim().integrator)
     delay: int = 0  # control periods
 
 
 def parse_loads(text: str) -> tuple[float, ...]:
     """``4``, ``2,4,8`` or a range ``2:8`` (its ends) / ``2:8:5`` (5 values) [kg·m²]."""
+    import numpy as np
+
     path = "--load-inertia"
     try:
         if ":" in text:
@@ -105,6 +117,8 @@ def parse_resonance(text: str) -> tuple[float, float]:
 
 
 def _figures(tf: design.TF) -> dict[str, float | None]:
+    from trackctl.chapter import design
+
     fig = design.step_response_figures(tf)
     return {
         "rise_time": _num(fig.rise_time),
@@ -131,6 +145,8 @@ INTEGRATOR_SHIFT_MAX = 0.1
 def _pole_shift(poles: np.ndarray, reference: np.ndarray) -> float:
     """The largest relative distance [-] between the continuous-equivalent ``poles`` and the
     ``reference`` ones, matched by size (both sorted by magnitude, then argument)."""
+    import numpy as np
+
     a = sorted(np.asarray(poles, dtype=complex), key=lambda z: (abs(z), np.angle(z)))
     b = sorted(np.asarray(reference, dtype=complex), key=lambda z: (abs(z), np.angle(z)))
     if len(a) != len(b) or not a:
@@ -142,6 +158,8 @@ def _kp_limit_two_inertia(req: GainsRequest, j_effs: Sequence[float], voltage: b
     """The largest k_p [V/rad or N·m/rad] keeping ω_n ≤ ω_r/2 at every load, with the two-inertia ω_r
     (:func:`~trackctl.chapter.design.two_inertia_resonance_at`): ω_n² = k_a k_p/(J_eff R_a) (voltage) or
     k_p n²/J_eff (torque)."""
+    from trackctl.chapter import design
+
     assert req.resonance is not None
     w0, j0 = req.resonance
     dr = req.drive
@@ -155,6 +173,10 @@ def _kp_limit_two_inertia(req: GainsRequest, j_effs: Sequence[float], voltage: b
 
 def design_gains(req: GainsRequest) -> dict[str, Any]:
     """The design of one joint as a JSON-able mapping (module docstring); warnings under ``warnings``."""
+    import numpy as np
+
+    from trackctl.chapter import design
+
     dr = req.drive
     n = dr.n
     r, k = dr.resistance, dr.k
@@ -473,6 +495,8 @@ def requests_from_args(args: Any) -> list[GainsRequest]:
     if args.load_damping is not None and args.load_damping < 0:
         raise ConfigError("--load-damping", f"must be >= 0, got {args.load_damping!r}")
     if args.scenario is None:
+        from trackctl.sim.drive import DriveConfig
+
         drive = _drive_from_flags(DriveConfig(), args)
         req = GainsRequest(
             joint="joint",
@@ -497,8 +521,10 @@ def _check_sim(req: GainsRequest) -> None:
 def _requests_from_scenario(
     args: Any, common: dict[str, Any], loads: tuple[float, ...] | None
 ) -> list[GainsRequest]:
+    from trackctl.chapter import design
     from trackctl.scenario.build import build_robot
     from trackctl.scenario.schema import load_scenario
+    from trackctl.sim.disturbance import ConstantTorque, Delay
     from trackctl.sim.plant import joint_inertia_diagonal, joint_viscous_friction
 
     scenario = load_scenario(args.scenario)
@@ -713,7 +739,7 @@ def add_arguments(parser: Any) -> None:
     parser.add_argument("--control-period", type=float, help="controller period [s] (default 0.001)")
     parser.add_argument("--timestep", type=float, help="physics step [s] (default 0.0005)")
     parser.add_argument(
-        "--integrator", choices=tuple(INTEGRATORS), help="MuJoCo integrator (default implicitfast)"
+        "--integrator", choices=catalog.integrator_names(), help="MuJoCo integrator (default implicitfast)"
     )
     parser.add_argument("--delay", type=int, help="control delay [control periods]")
     parser.add_argument("--json", action="store_true", help="machine-readable output")
