@@ -26,9 +26,9 @@ import signal
 import sys
 import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn, TextIO
+from typing import Any, NoReturn, TextIO
 
 from trackctl.errors import ConfigError, TrackctlError, TrackctlWarning
 
@@ -36,10 +36,39 @@ EXIT_CHECK_FAILED = 4  # an ``expect:`` bound or a golden value did not hold
 
 
 class _Parser(argparse.ArgumentParser):
+    """trackctl's parsers: usage errors exit 2; ``declare(parser)``, when given, adds a command's options
+    the first time that command is parsed (its --help included), so that its module (``gains``,
+    ``bench``) is imported for that command only."""
+
+    def __init__(self, *args: Any, declare: Callable[[argparse.ArgumentParser], None] | None = None,
+                 **kwargs: Any) -> None:  # fmt: skip
+        super().__init__(*args, **kwargs)
+        self._declare = declare
+
+    def parse_known_args(  # type: ignore[override]  # typeshed's overloads, one signature here
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        declare, self._declare = self._declare, None
+        if declare is not None:
+            declare(self)
+        return super().parse_known_args(args, namespace)
+
     def error(self, message: str) -> NoReturn:  # argparse's usage errors are invalid input too
         self.print_usage(sys.stderr)
         print(f"trackctl: error: {message}", file=sys.stderr)
         raise SystemExit(2)
+
+
+def _gains_options(parser: argparse.ArgumentParser) -> None:
+    from trackctl.chapter.gains import add_arguments
+
+    add_arguments(parser)
+
+
+def _bench_options(parser: argparse.ArgumentParser) -> None:
+    from trackctl.bench.loop import add_arguments
+
+    add_arguments(parser)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -95,9 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     listing = sub.add_parser("list", help="list models, controllers (built-in and installed) and scenarios")
     listing.add_argument("controller", nargs="?", help="a controller: its parameters, units and defaults")
 
-    from trackctl.chapter.gains import add_arguments as add_gains_arguments
-
-    add_gains_arguments(sub.add_parser("gains", help="the chapter's gain design (9.1.3/9.1.4)"))
+    sub.add_parser("gains", help="the chapter's gain design (9.1.3/9.1.4)", declare=_gains_options)
     analyze = sub.add_parser("analyze", help="a step/ramp/sine-sweep run against the chapter's predictions")
     analyze.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="run directory")
     analyze.add_argument("--no-plot", action="store_true", help="do not write analysis.png / bode.png")
@@ -135,10 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--no-rerun", action="store_true", help="do not write compare.rrd")
     compare.add_argument("--overwrite", action="store_true", help="replace a comparison already in --out")
 
-    from trackctl.bench.loop import add_arguments as add_bench_arguments
-
-    add_bench_arguments(
-        sub.add_parser("bench", help="benchmark the control loop against raw MuJoCo stepping")
+    sub.add_parser(
+        "bench", help="benchmark the control loop against raw MuJoCo stepping", declare=_bench_options
     )
     return parser
 
@@ -151,7 +176,6 @@ def _overrides(items: Sequence[str]) -> dict[str, object]:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """``trackctl run``."""
-    from trackctl.output.live import LiveSpec
     from trackctl.output.progress import ProgressBar
     from trackctl.output.tables import expect_table, run_summary
     from trackctl.run import default_out_dir, divergence_message, run_scenario
@@ -161,6 +185,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise ConfigError("--realtime", "paces a watched run: give --view (or --view web) with it")
     scenario = load_scenario(args.scenario, _overrides(args.overrides))
     out = args.out or default_out_dir(scenario.name)
+    live = None
+    if args.view:
+        from trackctl.output.live import LiveSpec
+
+        live = LiveSpec(args.view, realtime=args.realtime)
     with ProgressBar.for_scenario(scenario, quiet=args.quiet) as bar:  # through the files written after
         result = run_scenario(
             scenario,
@@ -169,7 +198,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             overwrite=args.overwrite,
             progress=bar.fraction,
             step=bar.step,
-            live=LiveSpec(args.view, realtime=args.realtime) if args.view else None,
+            live=live,
             check_step=args.check_step,
         )
         expect = result.check_expectations()
@@ -228,20 +257,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    """``trackctl list [CONTROLLER]``."""
-    from trackctl import models, plugins
-    from trackctl.scenario.schema import builtin_scenarios_dir
+    """``trackctl list [CONTROLLER]``: the registries read from their source (trackctl.catalog), so that
+    listing them does not import MuJoCo."""
+    from trackctl import catalog
 
     if args.controller:
         return _list_controller(args.controller)
-    print("models:      " + ", ".join(models.names()))
+    print("models:      " + ", ".join(catalog.model_names()))
     print("controllers:")
-    infos = plugins.available()
+    infos = catalog.controllers()
     width = max(len(info.name) for info in infos) + 2
     for info in infos:
         origin = "" if info.origin == "built-in" else f"  [plug-in: {info.origin}, {info.target}]"
         print(f"  {info.name:<{width}}{info.space + ' space':<13}{info.summary}{origin}")
-    print("scenarios:   " + ", ".join(sorted(p.stem for p in builtin_scenarios_dir().glob("*.yaml"))))
+    print("scenarios:   " + ", ".join(catalog.scenario_names()))
     print(
         "A scenario's controller.type may also name your own class: ./file.py:Class or package.module:Class"
     )
@@ -394,6 +423,11 @@ def _mujoco_warning(message: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``trackctl`` console script."""
+    if argv is None:  # the process is this command (console script, python -m trackctl), not a caller's
+        # It never renders with MuJoCo's OpenGL (the viewers are rerun's): without a GL backend, importing
+        # mujoco does not load GLFW (~50 ms), as in a sweep's workers (sweep.backends.WORKER_ENV). A
+        # MUJOCO_GL of the user's wins (a plug-in controller that renders offscreen needs one).
+        os.environ.setdefault("MUJOCO_GL", "disable")
     args = build_parser().parse_args(argv)
     from trackctl.plugins import NO_PLUGINS_ENV
 
