@@ -137,9 +137,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     from trackctl.bench.loop import add_arguments as add_bench_arguments
 
-    add_bench_arguments(
-        sub.add_parser("bench", help="benchmark the control loop against raw MuJoCo stepping")
-    )
+    bench = sub.add_parser("bench", help="benchmark the control loop against raw MuJoCo stepping")
+    add_bench_arguments(bench)
+    bench.add_argument("--end-to-end", action="store_true", help="trackctl run against a hand-written script")
     return parser
 
 
@@ -361,6 +361,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """``trackctl bench``: the loop against raw ``mj_step`` (trackctl.bench.loop)."""
     from trackctl.bench.loop import run as bench_run
 
+    if args.end_to_end:  # trackctl.bench.endtoend
+        from trackctl.bench.endtoend import from_bench
+
+        return from_bench(args)
     return bench_run(args, build_parser())
 
 
