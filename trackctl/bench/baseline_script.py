@@ -130,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(substeps - 1):  # zero-order hold
             mujoco.mj_step(m, d)
     wall = time.perf_counter() - start
-    unstable = any(d.warning[w].number for w in range(4))  # bad qacc, qvel, qpos, ctrl
+    warned = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+              mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADCTRL)  # fmt: skip
+    unstable = any(d.warning[int(w)].number for w in warned)
     status = "diverged" if unstable or not np.all(np.isfinite(log_q)) else "ok"
 
     # --- the drives' signals, the end effector, the errors

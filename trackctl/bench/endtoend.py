@@ -14,7 +14,9 @@ Two measurements of issue 16 ("performance where the user waits"), in one run:
 2. **Costs that grow with the run.** ``trackctl run`` at T (5 s, and 500 s unless ``--no-long``) and at
    T0 = 0.05 s, alternating: with loop = ``metrics.json``'s ``timing.wall_time_s`` and outside = the
    process's wall time − loop, the ratio (outside(T) − outside(T0)) / loop(T) per repeat (target
-   ≤ 0.3). These runs are instrumented (:mod:`trackctl.bench.phases`: trackctl's functions wrapped in
+   ≤ 0.3); beside it the same in CPU time, and less the fixed phases' differences (the interpreter's
+   start, the imports, the argument parser: noise, since their work does not depend on T). These runs
+   are instrumented (:mod:`trackctl.bench.phases`: trackctl's functions wrapped in
    clocks from outside, the product's code unchanged), so each row also says in which phase the time
    outside the loop goes.
 
@@ -54,6 +56,8 @@ SHORT, LONG = 5.0, 500.0  # [s] the per-second rows
 LONG_REPEATS = 3
 TARGET_RATIO, TARGET_PER_SECOND = 1.15, 0.3
 VARIANTS = ("recording", "--no-rerun")
+#: The phases whose work does not depend on the run's duration (their differences are noise).
+FIXED = (phased.STARTUP, phased.TIMER_IMPORT, phased.CLI_IMPORT, phased.PHASES[0].label)  # + every (imports)
 
 
 # ---------------------------------------------------------------- preparing (outside the timing)
@@ -126,6 +130,7 @@ class Sample:
     wall: float
     cpu: float
     loop: float
+    peak_rss: float = 0.0  # [MB] the process's peak resident memory
     phases: Mapping[str, float] = field(default_factory=dict)
     phases_cpu: Mapping[str, float] = field(default_factory=dict)
 
@@ -149,7 +154,8 @@ def timed(cmd: Sequence[str], out: Path, cwd: Path, env: Mapping[str, str]) -> S
             tail = log.read_text(encoding="utf-8", errors="replace").strip().splitlines()[-5:]
             raise RuntimeError(f"{' '.join(cmd)} exited {code}: " + " / ".join(tail))
         metrics = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
-        return Sample(wall, usage.ru_utime + usage.ru_stime, float(metrics["timing"]["wall_time_s"]))
+        loop = float(metrics["timing"]["wall_time_s"])
+        return Sample(wall, usage.ru_utime + usage.ru_stime, loop, usage.ru_maxrss / 1024.0)  # kB on Linux
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
@@ -231,6 +237,16 @@ class GrowthRow:
         pairs = zip(self.long, self.short, strict=True)
         return [(a.outside - b.outside) / a.loop for a, b in pairs]
 
+    def steady_ratios(self) -> list[float]:
+        """:meth:`ratios` less what the phases that cannot depend on T (the interpreter's start, imports,
+        the argument parser) differed by between the two runs: their noise, not the run's growth."""
+
+        def fixed(s: Sample) -> float:
+            return sum(v for k, v in s.phases.items() if k in FIXED or k.endswith(phased.IMPORTS))
+
+        pairs = zip(self.long, self.short, strict=True)
+        return [(a.outside - b.outside - (fixed(a) - fixed(b))) / a.loop for a, b in pairs]
+
     def cpu_ratios(self) -> list[float]:
         """The same in CPU time (the loop's CPU time from the instrumented run)."""
         loop = phased.LOOP_LABEL
@@ -275,8 +291,11 @@ def spread(values: Sequence[float], scale: float = 1.0, digits: int = 3) -> str:
     return f"{statistics.median(v):.{digits}f} ({v[0]:.{digits}f}–{v[-1]:.{digits}f})"
 
 
-def verdict(value: float, target: float) -> str:
-    return f"≤ {target:g}: {'met' if value <= target else 'NOT met'}"
+def verdict(values: Sequence[float], target: float) -> str:
+    """Whether the median of ``values`` meets ``target`` (and whether the repeats fall on both sides)."""
+    met = "met" if statistics.median(values) <= target else "NOT met"
+    both = " (repeats on both sides)" if min(values) <= target < max(values) else ""
+    return f"≤ {target:g}: {met}{both}"
 
 
 def pairs_table(pairs: Pairs) -> str:
@@ -291,7 +310,7 @@ def pairs_table(pairs: Pairs) -> str:
         a, b, ratios = pairs.trackctl[variant], pairs.baseline[variant], pairs.ratios(variant)
         cells = [
             spread([s.wall for s in a]), spread([s.wall for s in b]), spread(ratios),
-            verdict(statistics.median(ratios), TARGET_RATIO),
+            verdict(ratios, TARGET_RATIO),
             spread([s.cpu for s in a]), spread([s.cpu for s in b]), spread(pairs.ratios(variant, cpu=True)),
             spread([s.loop for s in a], 1e3, 1), spread([s.loop for s in b], 1e3, 1),
         ]  # fmt: skip
@@ -304,15 +323,15 @@ def growth_table(rows: Sequence[GrowthRow]) -> str:
     lines = [
         "| outputs | T [s] | runs | total(T) [s] | loop(T) [s] | outside(T) [s] | "
         f"outside(T0 = {T0:g} s) [s] | ratio (outside(T) − outside(T0)) / loop(T) | target | "
-        "the same in cpu time |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|",
+        "the same in cpu time | the same less the fixed phases' noise | peak RSS at T [MB] |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|",
     ]
     for r in rows:
         cells = [
             spread([s.wall for s in r.long], digits=2), spread([s.loop for s in r.long], digits=2),
             spread([s.outside for s in r.long], digits=2), spread([s.outside for s in r.short], digits=2),
-            spread(r.ratios()), verdict(statistics.median(r.ratios()), TARGET_PER_SECOND),
-            spread(r.cpu_ratios()),
+            spread(r.ratios()), verdict(r.ratios(), TARGET_PER_SECOND),
+            spread(r.cpu_ratios()), spread(r.steady_ratios()), spread([s.peak_rss for s in r.long], digits=0),
         ]  # fmt: skip
         lines.append(f"| {r.variant} | {r.duration:g} | {len(r.long)} | {' | '.join(cells)} |")
     return "\n".join(lines)
@@ -475,7 +494,8 @@ def benchmark(settings: Settings) -> int:
             "pairs": {side: {v: _plain(samples[v]) for v in VARIANTS}
                       for side, samples in (("trackctl", pairs.trackctl), ("hand_written", pairs.baseline))},
             "growth": [{"variant": r.variant, "duration_s": r.duration, "t0_s": T0, "ratios": r.ratios(),
-                        "cpu_ratios": r.cpu_ratios(), "long": _plain(r.long), "short": _plain(r.short)}
+                        "cpu_ratios": r.cpu_ratios(), "steady_ratios": r.steady_ratios(),
+                        "long": _plain(r.long), "short": _plain(r.short)}
                        for r in rows],
         }  # fmt: skip
         settings.json.write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
