@@ -193,15 +193,18 @@ def test_the_phase_timer_adds_up_calls_and_leaves_results_alone():
 
 
 def test_the_per_second_ratio_is_the_growth_outside_the_loop_over_the_loop():
-    from trackctl.bench.endtoend import GrowthRow, Sample, growth_table, phases_table
+    from trackctl.bench.endtoend import OUTSIDE, GrowthRow, Sample, growth_table, phases_table
     from trackctl.bench.phases import LOOP_LABEL, STARTUP
 
     # T: 10 s wall, 4 s loop; T0: 3 s wall, 0.5 s loop -> outside grew 6 - 2.5 = 3.5 s over a 4 s loop
-    long = Sample(10.0, 8.0, 4.0, 100.0, {STARTUP: 0.2, LOOP_LABEL: 4.0}, {LOOP_LABEL: 3.0})
-    short = Sample(3.0, 2.0, 0.5, 50.0, {STARTUP: 0.7, LOOP_LABEL: 0.5}, {LOOP_LABEL: 0.25})
+    parquet = "timeseries.parquet (pq.write_table)"
+    long = Sample(10.0, 8.0, 4.0, 100.0, {STARTUP: 0.2, LOOP_LABEL: 4.0, parquet: 1.1}, {LOOP_LABEL: 3.0})
+    short = Sample(3.0, 2.0, 0.5, 50.0, {STARTUP: 0.7, LOOP_LABEL: 0.5, parquet: 0.1}, {LOOP_LABEL: 0.25})
     row = GrowthRow("--no-rerun", 500.0, [long], [short])
     assert row.ratios() == [pytest.approx(3.5 / 4.0)]
     assert row.cpu_ratios() == [pytest.approx(((8.0 - 3.0) - (2.0 - 0.25)) / 3.0)]
-    assert row.steady_ratios() == [pytest.approx((3.5 - (0.2 - 0.7)) / 4.0)]  # the start's noise removed
+    assert row.phase_ratios() == [pytest.approx((1.1 - 0.1) / 4.0)]  # the work outside alone: the parquet
+    assert parquet in OUTSIDE and STARTUP not in OUTSIDE and LOOP_LABEL not in OUTSIDE
+    assert "ee_des = kin(q_d) per row" not in OUTSIDE  # inside the loop's wall_time_s
     assert "≤ 0.3: NOT met" in growth_table([row])
     assert "interpreter start" in phases_table(row)

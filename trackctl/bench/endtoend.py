@@ -14,17 +14,18 @@ Two measurements of issue 16 ("performance where the user waits"), in one run:
 2. **Costs that grow with the run.** ``trackctl run`` at T (5 s, and 500 s unless ``--no-long``) and at
    T0 = 0.05 s, alternating: with loop = ``metrics.json``'s ``timing.wall_time_s`` and outside = the
    process's wall time − loop, the ratio (outside(T) − outside(T0)) / loop(T) per repeat (target
-   ≤ 0.3); beside it the same in CPU time, and less the fixed phases' differences (the interpreter's
-   start, the imports, the argument parser: noise, since their work does not depend on T). These runs
-   are instrumented (:mod:`trackctl.bench.phases`: trackctl's functions wrapped in
-   clocks from outside, the product's code unchanged), so each row also says in which phase the time
-   outside the loop goes.
+   ≤ 0.3); beside it the same in CPU time, and the growth of trackctl's timed phases outside the loop
+   alone (no interpreter start, imports or exit: on a loaded machine the whole process's time at 5 s is
+   mostly the other tenants' noise). These runs are instrumented (:mod:`trackctl.bench.phases`:
+   trackctl's functions wrapped in clocks from outside, the product's code unchanged), so each row also
+   says in which phase the time outside the loop goes.
 
 Wall time is what the issue measures; on a shared machine it carries the other tenants' load, so the
 CPU time of each command (user + system, all its threads, from ``wait4``) is given beside it. Every
 command runs with ``PYTHONDONTWRITEBYTECODE`` removed from its environment (a user's interpreter caches
-bytecode; with it set, trackctl's ~50 modules are compiled from source at every start). Medians and
-(min–max) over the repeats.
+bytecode; with it set in a fresh editable checkout, which has no cached bytecode, trackctl's ~50 modules
+are compiled from source at every start: ~0.1–0.2 s of CPU a run). Medians and (min–max) over the
+repeats.
 """
 
 from __future__ import annotations
@@ -56,8 +57,19 @@ SHORT, LONG = 5.0, 500.0  # [s] the per-second rows
 LONG_REPEATS = 3
 TARGET_RATIO, TARGET_PER_SECOND = 1.15, 0.3
 VARIANTS = ("recording", "--no-rerun")
-#: The phases whose work does not depend on the run's duration (their differences are noise).
-FIXED = (phased.STARTUP, phased.TIMER_IMPORT, phased.CLI_IMPORT, phased.PHASES[0].label)  # + every (imports)
+
+
+def _outside(phases: Sequence[phased.Phase], in_loop: bool = False) -> list[str]:
+    """The innermost timed phases that are not in the loop (their times add up without overlap)."""
+    out = []
+    for p in phases:
+        loop = in_loop or p.label == phased.LOOP_LABEL
+        out += _outside(p.inner, loop) if p.inner else ([] if loop else [p.label])
+    return out
+
+
+#: The run's own work outside the loop, phase by phase (the argument parser is its imports today).
+OUTSIDE = tuple(label for label in _outside(phased.PHASES) if label != phased.PHASES[0].label)
 
 
 # ---------------------------------------------------------------- preparing (outside the timing)
@@ -237,15 +249,17 @@ class GrowthRow:
         pairs = zip(self.long, self.short, strict=True)
         return [(a.outside - b.outside) / a.loop for a, b in pairs]
 
-    def steady_ratios(self) -> list[float]:
-        """:meth:`ratios` less what the phases that cannot depend on T (the interpreter's start, imports,
-        the argument parser) differed by between the two runs: their noise, not the run's growth."""
+    def phase_ratios(self) -> list[float]:
+        """The growth of trackctl's own work outside the loop alone: the sum over the timed phases outside
+        the loop that do the run's work (:data:`OUTSIDE`: no interpreter start, import, argument parser
+        or exit) of phase(T) − phase(T0), over loop(T). The other tenants' load hits the whole process's
+        time far more than these phases' (at 500 s the two agree to a few hundredths)."""
 
-        def fixed(s: Sample) -> float:
-            return sum(v for k, v in s.phases.items() if k in FIXED or k.endswith(phased.IMPORTS))
+        def work(s: Sample) -> float:
+            return sum(s.phases.get(label, 0.0) for label in OUTSIDE)
 
         pairs = zip(self.long, self.short, strict=True)
-        return [(a.outside - b.outside - (fixed(a) - fixed(b))) / a.loop for a, b in pairs]
+        return [(work(a) - work(b)) / a.loop for a, b in pairs]
 
     def cpu_ratios(self) -> list[float]:
         """The same in CPU time (the loop's CPU time from the instrumented run)."""
@@ -323,7 +337,7 @@ def growth_table(rows: Sequence[GrowthRow]) -> str:
     lines = [
         "| outputs | T [s] | runs | total(T) [s] | loop(T) [s] | outside(T) [s] | "
         f"outside(T0 = {T0:g} s) [s] | ratio (outside(T) − outside(T0)) / loop(T) | target | "
-        "the same in cpu time | the same less the fixed phases' noise | peak RSS at T [MB] |",
+        "the same in cpu time | trackctl's phases outside the loop alone | peak RSS at T [MB] |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|",
     ]
     for r in rows:
@@ -331,7 +345,7 @@ def growth_table(rows: Sequence[GrowthRow]) -> str:
             spread([s.wall for s in r.long], digits=2), spread([s.loop for s in r.long], digits=2),
             spread([s.outside for s in r.long], digits=2), spread([s.outside for s in r.short], digits=2),
             spread(r.ratios()), verdict(r.ratios(), TARGET_PER_SECOND),
-            spread(r.cpu_ratios()), spread(r.steady_ratios()), spread([s.peak_rss for s in r.long], digits=0),
+            spread(r.cpu_ratios()), spread(r.phase_ratios()), spread([s.peak_rss for s in r.long], digits=0),
         ]  # fmt: skip
         lines.append(f"| {r.variant} | {r.duration:g} | {len(r.long)} | {' | '.join(cells)} |")
     return "\n".join(lines)
@@ -494,7 +508,7 @@ def benchmark(settings: Settings) -> int:
             "pairs": {side: {v: _plain(samples[v]) for v in VARIANTS}
                       for side, samples in (("trackctl", pairs.trackctl), ("hand_written", pairs.baseline))},
             "growth": [{"variant": r.variant, "duration_s": r.duration, "t0_s": T0, "ratios": r.ratios(),
-                        "cpu_ratios": r.cpu_ratios(), "steady_ratios": r.steady_ratios(),
+                        "cpu_ratios": r.cpu_ratios(), "phase_ratios": r.phase_ratios(),
                         "long": _plain(r.long), "short": _plain(r.short)}
                        for r in rows],
         }  # fmt: skip
