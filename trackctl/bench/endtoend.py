@@ -400,11 +400,14 @@ def phases_table(row: GrowthRow) -> str:
         growth = f"{(b - a) / span * 1e3:.2f} | {(b - a) / loop:+.4f}"
         return f"| {name} | {a * 1e3:.1f} | {b * 1e3:.1f} | {cpu[0]} | {cpu[1]} | {growth} |"
 
-    top_short = top_long = 0.0
-    for label, depth in phase_tree({k for s in [*row.long, *row.short] for k in s.phases}):
+    tree = phase_tree({k for s in [*row.long, *row.short] for k in s.phases})
+    top = [label for label, depth in tree if depth == 0]
+
+    def between(samples: Sequence[Sample]) -> float:  # per run, then the median (medians do not add)
+        return statistics.median(s.wall - sum(s.phases.get(k, 0.0) for k in top) for s in samples)
+
+    for label, depth in tree:
         a, b = med(row.short, label), med(row.long, label)
-        if depth == 0:
-            top_short, top_long = top_short + a, top_long + b
         measured = label not in (phased.STARTUP, phased.TIMER_IMPORT, phased.TEARDOWN)
         ca, cb = (med(row.short, label, True), med(row.long, label, True)) if measured else ("", "")
         lines.append(line(f"{'  ' * depth}{'└ ' if depth else ''}{label}", a, b, ca, cb))
@@ -412,7 +415,7 @@ def phases_table(row: GrowthRow) -> str:
     whole_long = statistics.median(s.wall for s in row.long)
     cpu_short = statistics.median(s.cpu for s in row.short)
     cpu_long = statistics.median(s.cpu for s in row.long)
-    lines.append(line("(between the phases)", whole_short - top_short, whole_long - top_long, "", ""))
+    lines.append(line("(between the phases)", between(row.short), between(row.long), "", ""))
     lines.append(line("whole process", whole_short, whole_long, cpu_short, cpu_long))
     # the loop as metrics.json times it holds the binding and the log's derivation too: without them
     inside = ("bind the law", "copy the logged rows out", "derive the log")
