@@ -69,6 +69,7 @@ def _bench_options(parser: argparse.ArgumentParser) -> None:
     from trackctl.bench.loop import add_arguments
 
     add_arguments(parser)
+    parser.add_argument("--end-to-end", action="store_true", help="trackctl run against a script by hand")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -390,6 +391,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """``trackctl bench``: the loop against raw ``mj_step`` (trackctl.bench.loop)."""
     from trackctl.bench.loop import run as bench_run
 
+    if args.end_to_end:  # trackctl.bench.endtoend
+        from trackctl.bench.endtoend import from_bench
+
+        return from_bench(args)
     return bench_run(args, build_parser())
 
 
