@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from matplotlib.collections import LineCollection
 from matplotlib.image import imread
 
 from trackctl.cli.main import main
@@ -95,6 +96,30 @@ def test_small_signals_are_scaled_into_the_unit_not_an_offset(runs):
     )
     np.testing.assert_allclose(wrist.get_lines()[0].get_ydata(), result.timeseries["err/wrist_2_joint"] * 1e6)
     assert not [p for p in layout_problems(fig) if p.kind == "offset text"]
+
+
+def test_the_time_plots_share_one_t_axis_labelled_on_the_bottom_row(runs):
+    """All time plots show the same t span; the bottom row has the t ticks and labels, the rows above
+    the same grid lines and tick marks (drawn as one collection); every y tick is in view."""
+    fig = figure_for_result(runs["ur5_quintic_pd"])
+    time_axes, bottom, above = fig.axes[:24], fig.axes[20:24], fig.axes[:20]
+    expected = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]
+    lo, hi = time_axes[0].get_xlim()
+    assert lo < 0.0 and hi > 3.0 and all(ax.get_xlim() == (lo, hi) for ax in time_axes)
+    for ax in bottom:
+        assert list(ax.get_xticks()) == expected and ax.get_xlabel() == "t [s]"
+    for ax in above:
+        assert len(ax.get_xticks()) == 0 and ax.get_xlabel() == ""
+        (grid,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+        segments = grid.get_segments()
+        assert sorted({s[0][0] for s in segments}) == expected
+        assert sum(s[0][1] == 0.0 and s[1][1] == 1.0 for s in segments) == len(expected)  # across the plot
+    for ax in time_axes:
+        y_lo, y_hi = ax.get_ylim()
+        ticks = ax.get_yticks()
+        assert len(ticks) >= 3 and all(y_lo <= v <= y_hi for v in ticks)
+        for line in ax.get_lines():
+            assert y_lo <= np.min(line.get_ydata()) and np.max(line.get_ydata()) <= y_hi
 
 
 def test_run_with_report_writes_the_png(tmp_path, capsys):

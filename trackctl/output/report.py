@@ -25,10 +25,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from matplotlib import rcParams
 from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FixedLocator, MaxNLocator, NullLocator
 from matplotlib.transforms import Bbox
 
 from trackctl.output.figures import plain_numbers
@@ -183,38 +186,35 @@ def report_figure(
     fig.suptitle(title, fontsize=14, fontweight="bold", y=1 - 0.12 / height, va="top")
     legend = _Legend()
 
-    # fixed margins [in] rather than constrained layout, which costs seconds with 28 axes
+    # fixed margins [in] rather than constrained layout, which costs seconds with 28 axes; for the same
+    # reason the titles are set at y=1.0 (matplotlib would otherwise look at each draw for what lies above
+    # the axes: nothing does) and the time plots' limits and ticks are fixed (_freeze_ticks)
     top, plots_bottom = 1 - head_h / height, 1 - (head_h + row_h * n_rows) / height
     grid = fig.add_gridspec(
         n_rows, len(columns), left=0.065, right=0.99, top=top, bottom=plots_bottom, hspace=0.42, wspace=0.26
     )
-    first: Axes | None = None
     if task:
         orientation = "ee_error/orientation" in timeseries and bool(
             np.any(np.isfinite(timeseries["ee_error/orientation"]))
         )
         split = (len(columns) + 1) // 2 if orientation else len(columns)  # the position error: the wider half
         ax_p = fig.add_subplot(grid[0, :split])
-        ax_r = fig.add_subplot(grid[0, split:], sharex=ax_p) if orientation else None
-        first = ax_p
+        ax_r = fig.add_subplot(grid[0, split:]) if orientation else None
         _task_row(ax_p, ax_r, t, timeseries, legend)
     offset = 1 if task else 0
     for row, joint in enumerate(joints):
-        axes = [fig.add_subplot(grid[row + offset, col], sharex=first) for col in range(len(columns))]
-        first = first or axes[0]
+        axes = [fig.add_subplot(grid[row + offset, col]) for col in range(len(columns))]
         _joint_row(
             dict(zip(columns, axes, strict=True)), t, timeseries, joint, legend, scales, header=row == 0
         )
-    for ax in fig.axes:
+    time_axes = list(fig.axes)
+    for ax in time_axes:
         _mark(ax, events, diverged_at, legend)
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=8)
         plain_numbers(ax)
-        spec = ax.get_subplotspec()
-        if spec is not None and spec.is_last_row():
-            ax.set_xlabel("t [s]")
-        else:
-            ax.tick_params(labelbottom=False)
+    marks = [time for time, _text in events] + ([diverged_at] if diverged_at is not None else [])
+    _freeze_ticks(time_axes, _time_limits(t, marks))
 
     bottom = fig.add_gridspec(
         1, 3, width_ratios=[1.0, 1.0, 1.55], left=0.045, right=0.99, top=(foot_h + bottom_h) / height,
@@ -238,6 +238,73 @@ def report_figure(
 
 
 _LEGEND_COLUMNS = 7
+
+
+def _time_limits(t: np.ndarray, marks: Sequence[float]) -> tuple[float, float]:
+    """The time plots' t axis: the run's span and the marked times, with matplotlib's 5 % margins."""
+    finite = np.concatenate([t[np.isfinite(t)], np.asarray(marks, dtype=np.float64)])
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    if hi - lo <= 0.0:
+        lo, hi = lo - 0.5, hi + 0.5
+    pad = 0.05 * (hi - lo)
+    return lo - pad, hi + pad
+
+
+def _freeze_ticks(axes: Sequence[Axes], t_limits: tuple[float, float]) -> None:
+    """The time plots' view limits and ticks, fixed once: t on ``t_limits`` for all (the t ticks the
+    default locator gives the bottom row), each y on its autoscaled limits with the default locator's ticks.
+
+    The picture is that of autoscaling and a shared t axis; the draw is cheaper. A locator returns
+    locations out of view too (each a tick of five artists to make and lay out) and runs again at every
+    layout pass; and the rows above the bottom one, whose t ticks have no labels, draw their t grid as one
+    collection of lines instead of ticks.
+    """
+    bottom = [ax for ax in axes if ax.get_subplotspec().is_last_row()]  # type: ignore[union-attr]
+    reference = bottom[0] if bottom else axes[0]
+    reference.set_xlim(t_limits)
+    t_ticks = _in_view(reference.xaxis.get_major_locator()(), t_limits)
+    for ax in axes:
+        ax.set_xlim(t_limits)
+        if ax in bottom:
+            ax.xaxis.set_major_locator(FixedLocator(t_ticks))
+            ax.set_xlabel("t [s]")
+        else:
+            ax.xaxis.set_major_locator(NullLocator())
+            _t_grid(ax, t_ticks)
+        ax.autoscale_view(scalex=False)
+        y_limits = ax.get_ylim()
+        ax.set_ylim(y_limits)
+        ax.yaxis.set_major_locator(FixedLocator(_in_view(ax.yaxis.get_major_locator()(), y_limits)))
+
+
+def _t_grid(ax: Axes, ticks: Sequence[float]) -> None:
+    """What ticks without labels show on the t axis (a grid line and a tick mark at each of ``ticks``,
+    as matplotlib's defaults draw them), as one collection of lines."""
+    mark = rcParams["xtick.major.size"] / 72.0 / _size(ax)[1]
+    grid = to_rgba(rcParams["grid.color"], 0.3)  # ax.grid(True, alpha=0.3)
+    tick = to_rgba(rcParams["xtick.color"])
+    segments = [((v, 0.0), (v, 1.0)) for v in ticks] + [((v, 0.0), (v, -mark)) for v in ticks]
+    lines = LineCollection(
+        segments, colors=[grid] * len(ticks) + [tick] * len(ticks), transform=ax.get_xaxis_transform(),
+        linewidths=[rcParams["grid.linewidth"]] * len(ticks) + [rcParams["xtick.major.width"]] * len(ticks),
+        zorder=1.5, clip_on=False,
+    )  # fmt: skip
+    ax.add_collection(lines, autolim=False)
+
+
+def _size(ax: Axes) -> tuple[float, float]:
+    """The axes' width and height [in], known before a draw (the layout is fixed)."""
+    fig = ax.get_figure(root=True)
+    assert fig is not None
+    box = ax.get_position()
+    return box.width * fig.get_figwidth(), box.height * fig.get_figheight()
+
+
+def _in_view(locations: Sequence[float], limits: tuple[float, float]) -> list[float]:
+    lo, hi = sorted(limits)
+    slack = 1e-9 * (hi - lo)
+    return [float(v) for v in locations if lo - slack <= v <= hi + slack]
+
 
 #: The drive signals a report may show: (column key, symbol, quantity, SI unit).
 _DRIVE_SIGNALS = (
@@ -316,7 +383,7 @@ def _joint_row(
         ax_q.plot(t, q, color=_Q_COLOR, linewidth=1.5)
         legend.add("measured (q, x)", color=_Q_COLOR, linewidth=1.5)
     ax_q.set_ylabel(f"{textwrap.fill(name, 20)}\nq [{unit}]", fontweight="bold", fontsize=9)
-    ax_q.set_title("position q vs q_d" if header else "", fontsize=10)
+    ax_q.set_title("position q vs q_d" if header else "", fontsize=10, y=1.0)
 
     ax_e = axes["e"]
     err = ts.get(f"err/{name}")
@@ -326,7 +393,7 @@ def _joint_row(
         ax_e.axhline(0.0, color="black", linewidth=0.6)
         legend.add("tracking error e = q_d − q", color=_ERR_COLOR, linewidth=1.3)
     ax_e.set_ylabel(f"e [{err_unit}]", fontsize=9)
-    ax_e.set_title("tracking error e = q_d − q" if header else "", fontsize=10)
+    ax_e.set_title("tracking error e = q_d − q" if header else "", fontsize=10, y=1.0)
 
     colors = {"voltage": _VOLT_COLOR, "current": _CURR_COLOR, "torque": _TORQUE_COLOR}
     limits = {"voltage": joint.voltage_limit, "current": joint.current_limit, "torque": None}
@@ -350,7 +417,7 @@ def _joint_row(
                     va="center", transform=ax.transAxes, color="#777777", fontsize=9)  # fmt: skip
         ax.set_ylabel(f"{symbol} [{shown_unit}]", fontsize=9)
         head = f"{quantity} {symbol}" if header else ""
-        ax.set_title(head + note, fontsize=10 if header else 8.5)
+        ax.set_title(head + note, fontsize=10 if header else 8.5, y=1.0)
 
 
 def _task_row(
@@ -371,14 +438,14 @@ def _task_row(
     ax_p.plot(t, norm * factor, color=_ERR_COLOR, linewidth=1.8)
     legend.add("|X_d − x|", color=_ERR_COLOR, linewidth=1.8)
     ax_p.axhline(0.0, color="black", linewidth=0.6)
-    ax_p.set_title("end effector (task space): position error X_d − x", fontsize=10)
+    ax_p.set_title("end effector (task space): position error X_d − x", fontsize=10, y=1.0)
     ax_p.set_ylabel(f"task space\ne [{unit}]", fontweight="bold", fontsize=9)
     if ax_r is not None:
         rot = np.asarray(ts["ee_error/orientation"], dtype=np.float64)
         rfactor, runit = si_scale(rot, "rad")
         ax_r.plot(t, rot * rfactor, color=_ERR_COLOR, linewidth=1.8)
         legend.add("orientation error: angle between R_d and R", color=_ERR_COLOR, linewidth=1.8)
-        ax_r.set_title("end effector: orientation error, the angle between R_d and R", fontsize=10)
+        ax_r.set_title("end effector: orientation error, the angle between R_d and R", fontsize=10, y=1.0)
         ax_r.set_ylabel(f"angle [{runit}]", fontsize=9)
 
 
@@ -406,7 +473,7 @@ def _ee_3d(ax: Any, ee: np.ndarray, ee_des: np.ndarray | None) -> None:
         ax.set_xlim(centre[0] - half, centre[0] + half)
         ax.set_ylim(centre[1] - half, centre[1] + half)
         ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_title("end-effector path, 3D", fontsize=10)
+    ax.set_title("end-effector path, 3D", fontsize=10)  # placed by matplotlib: above the 3D axes' labels
     for axis, letter in ((ax.xaxis, "x"), (ax.yaxis, "y"), (ax.zaxis, "z")):
         axis.set_major_locator(MaxNLocator(4))
         axis.set_label_text(f"{letter} [m]", fontsize=8)
@@ -433,7 +500,7 @@ def _ee_projection(
             "path start", marker="o", color="black", mfc="none", mew=1.6, linestyle="none", markersize=10
         )
         legend.add("path end", marker="s", color=_ERR_COLOR, linestyle="none", markersize=6)
-    ax.set_title(f"end-effector path, {names[a]}–{names[b]} plane", fontsize=10)
+    ax.set_title(f"end-effector path, {names[a]}–{names[b]} plane", fontsize=10, y=1.0)
     ax.set_xlabel(f"{names[a]} [m]")
     ax.set_ylabel(f"{names[b]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -517,7 +584,7 @@ def _metrics_rows(
 def _metrics_table(ax: Axes, rows: Sequence[tuple[str, str, str, str]], fill: float) -> None:
     """The metrics as a table across the top ``fill`` of ``ax`` (a row height the fonts fit)."""
     ax.axis("off")
-    ax.set_title("metrics (names and units of metrics.json)", fontweight="bold", fontsize=10)
+    ax.set_title("metrics (names and units of metrics.json)", fontweight="bold", fontsize=10, y=1.0)
     with_expect = any(r[3] for r in rows)
     cells = [list(r) if with_expect else list(r[:3]) for r in rows]
     labels = ["metric", "value", "unit", "expect"] if with_expect else ["metric", "value", "unit"]
