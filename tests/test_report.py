@@ -4,6 +4,7 @@ readable at 1 to 7 joints (trackctl.output.figures.layout_problems), named as me
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from trackctl.output.figures import layout_problems
 from trackctl.output.report import (
     JointInfo,
     _metrics_rows,
+    decimate,
     figure_for_result,
     report_for_result,
     write_report,
@@ -39,6 +41,33 @@ def ylabels(fig) -> list[str]:
     return [ax.get_ylabel() for ax in fig.axes]
 
 
+def kept(line, t, values) -> np.ndarray | None:
+    """The indexes of the samples of ``(t, values)`` that ``line`` draws, in order, or None when it draws
+    anything else (a point that is not one of the samples)."""
+    x, y = np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
+    index = np.searchsorted(t, x)
+    if len(x) == 0 or index[-1] >= len(t) or np.any(np.diff(index) <= 0) or not np.array_equal(t[index], x):
+        return None
+    return index if np.allclose(y, values[index], rtol=1e-12, atol=0.0) else None
+
+
+def shows(line, t, values) -> bool:
+    """``line`` draws samples of ``(t, values)`` only, and all of its extremes and both ends."""
+    index = kept(line, t, values)
+    if index is None or index[0] != 0 or index[-1] != len(t) - 1:
+        return False
+    return values[index].max() == values.max() and values[index].min() == values.min()
+
+
+def pixel_extremes(x, y, lo: float, hi: float, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel column of ``[lo, hi]`` (``columns`` of them): the lowest and highest y (NaN: empty)."""
+    column = np.minimum(((np.asarray(x) - lo) / (hi - lo) * columns).astype(int), columns - 1)
+    low, high = np.full(columns, np.nan), np.full(columns, np.nan)
+    np.fmin.at(low, column, y)
+    np.fmax.at(high, column, y)
+    return low, high
+
+
 @pytest.mark.parametrize(
     "name",
     ["ur5_circle_cartesian_decoupled", "panda_line_cartesian_decoupled", "ur5_line_cartesian_pd",
@@ -56,11 +85,11 @@ def test_a_task_space_run_leads_with_the_cartesian_error(runs):
     fig = figure_for_result(result)
     top = fig.axes[0]
     assert top.get_ylabel().startswith("task space") and top.get_ylabel().endswith("[µm]")
+    t = result.timeseries["time"]
     norm = result.timeseries["ee_error/position"]
-    plotted = [line.get_ydata() for line in top.get_lines() if len(line.get_ydata()) == len(norm)]
-    assert any(np.allclose(y, norm * 1e6) for y in plotted), "|X_d − x| in µm on the first plot"
+    assert any(shows(line, t, norm * 1e6) for line in top.get_lines()), "|X_d − x| in µm on the first plot"
     axis_x = result.timeseries["ee_error/x"]
-    assert any(np.allclose(y, axis_x * 1e6) for y in plotted), "X_d − x per axis on the same plot"
+    assert any(shows(line, t, axis_x * 1e6) for line in top.get_lines()), "X_d − x per axis on the same plot"
     assert "angle [µrad]" in ylabels(fig), "the orientation error beside it"
     # the metrics table starts with the task-space error, named as in metrics.json
     assert [r[0] for r in _metrics_rows(result.metrics, (), None, task=True)[1:4]] == [
@@ -94,8 +123,57 @@ def test_small_signals_are_scaled_into_the_unit_not_an_offset(runs):
     wrist = next(
         ax for ax in fig.axes if ax.get_ylabel() == "e [µrad]" and ax.get_subplotspec().rowspan.start == 5
     )
-    np.testing.assert_allclose(wrist.get_lines()[0].get_ydata(), result.timeseries["err/wrist_2_joint"] * 1e6)
+    ts = result.timeseries
+    assert shows(wrist.get_lines()[0], ts["time"], ts["err/wrist_2_joint"] * 1e6)
     assert not [p for p in layout_problems(fig) if p.kind == "offset text"]
+
+
+def test_time_plots_draw_every_peak_at_their_pixel_resolution(runs):
+    """A run's 3000 samples are decimated to the pixel columns of their plot: per column the line drawn
+    spans what the full line spans (its lowest and highest sample), its ends and extremes are kept."""
+    result = runs["ur5_quintic_pd"]
+    ts, t = result.timeseries, result.timeseries["time"]
+    fig = figure_for_result(result)
+    checked = 0
+    for row, name in enumerate(result.robot.joint_names):
+        ax_q, ax_e, ax_u, ax_i = fig.axes[4 * row : 4 * row + 4]
+        for ax, key in ((ax_q, "q_des"), (ax_q, "q"), (ax_e, "err"), (ax_u, "voltage"), (ax_i, "current")):
+            values = np.asarray(ts[f"{key}/{name}"])
+            line, scaled = next(
+                (line, values * f)
+                for line in ax.get_lines()
+                for f in (1.0, 1e3, 1e6)
+                if kept(line, t, values * f) is not None
+            )
+            index = kept(line, t, scaled)
+            assert shows(line, t, scaled), (name, key)
+            columns = math.ceil(ax.get_position().width * fig.get_figwidth() * fig.dpi)
+            assert len(index) <= 2 * columns + 2 < len(t) / 2, "decimated"
+            full = pixel_extremes(t, scaled, t[0], t[-1], columns)
+            drawn = pixel_extremes(t[index], scaled[index], t[0], t[-1], columns)
+            np.testing.assert_array_equal(drawn, full)
+            checked += 1
+    assert checked == 6 * 5
+
+
+def test_decimate_keeps_each_columns_lowest_and_highest_sample_in_order():
+    rng = np.random.default_rng(0)
+    x = np.linspace(0.0, 2.0, 20001)
+    y = np.sin(2 * np.pi * 50 * x) * np.exp(-x) + 0.01 * rng.standard_normal(x.size)
+    y[12345] = 3.0  # a one-sample spike
+    xd, yd = decimate(x, y, 400)
+    assert len(xd) <= 2 * 400 + 2 and np.all(np.diff(xd) > 0)
+    assert (xd[0], yd[0], xd[-1], yd[-1]) == (x[0], y[0], x[-1], y[-1])
+    assert yd.max() == 3.0 and yd.min() == y.min()
+    index = np.searchsorted(x, xd)
+    np.testing.assert_array_equal(yd, y[index])  # samples of the line, nothing made up
+    for a, b in zip(pixel_extremes(xd, yd, 0.0, 2.0, 400), pixel_extremes(x, y, 0.0, 2.0, 400), strict=True):
+        np.testing.assert_array_equal(a, b)
+    # what it cannot decimate comes back whole: too few samples, gaps (NaN), an x that goes back
+    with_gap = np.where((x > 1.0) & (x < 1.1), np.nan, y)
+    for xs, ys in ((x[:801], y[:801]), (x, with_gap), (x[::-1], y)):
+        xo, yo = decimate(xs, ys, 400)
+        assert xo is xs and yo is ys
 
 
 def test_the_time_plots_share_one_t_axis_labelled_on_the_bottom_row(runs):

@@ -12,7 +12,9 @@ Layout of ``report.png``, top to bottom:
   ``expect:`` bounds and their verdicts.
 
 Small signals are scaled into their unit label (:func:`trackctl.output.figures.si_scale`); the layout
-passes :func:`trackctl.output.figures.layout_problems` for 1 to 7 joints.
+passes :func:`trackctl.output.figures.layout_problems` for 1 to 7 joints. The time plots draw each
+signal decimated to the plot's pixel columns (:func:`decimate`: each column's lowest and highest sample),
+which shows every peak and costs the same for a long run as for a short one.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "JointInfo",
+    "decimate",
     "figure_for_result",
     "joint_infos",
     "report_figure",
@@ -377,10 +380,10 @@ def _joint_row(
     ax_q = axes["q"]
     q_des, q = ts.get(f"q_des/{name}"), ts.get(f"q/{name}")
     if q_des is not None:
-        ax_q.plot(t, q_des, color=_Q_DES_COLOR, linestyle="--", linewidth=1.3)
+        _plot_t(ax_q, t, q_des, color=_Q_DES_COLOR, linestyle="--", linewidth=1.3)
         legend.add("desired (q_d, X_d)", color=_Q_DES_COLOR, linestyle="--", linewidth=1.3)
     if q is not None:
-        ax_q.plot(t, q, color=_Q_COLOR, linewidth=1.5)
+        _plot_t(ax_q, t, q, color=_Q_COLOR, linewidth=1.5)
         legend.add("measured (q, x)", color=_Q_COLOR, linewidth=1.5)
     ax_q.set_ylabel(f"{textwrap.fill(name, 20)}\nq [{unit}]", fontweight="bold", fontsize=9)
     ax_q.set_title("position q vs q_d" if header else "", fontsize=10, y=1.0)
@@ -389,7 +392,7 @@ def _joint_row(
     err = ts.get(f"err/{name}")
     factor, err_unit = scales.get(("e", unit), (1.0, unit))
     if err is not None:
-        ax_e.plot(t, np.asarray(err) * factor, color=_ERR_COLOR, linewidth=1.3)
+        _plot_t(ax_e, t, np.asarray(err) * factor, color=_ERR_COLOR, linewidth=1.3)
         ax_e.axhline(0.0, color="black", linewidth=0.6)
         legend.add("tracking error e = q_d − q", color=_ERR_COLOR, linewidth=1.3)
     ax_e.set_ylabel(f"e [{err_unit}]", fontsize=9)
@@ -407,7 +410,7 @@ def _joint_row(
         factor, shown_unit = scales.get((key, si), (1.0, si))
         note = ""
         if shown and values is not None:
-            ax.plot(t, np.asarray(values) * factor, color=color, linewidth=1.3)
+            _plot_t(ax, t, np.asarray(values) * factor, color=color, linewidth=1.3)
             legend.add(f"{symbol}: {quantity}", color=color, linewidth=1.3)
             note = _limits(ax, values, limit, si, factor)
             if note:
@@ -433,9 +436,9 @@ def _task_row(
     factor, unit = si_scale(np.concatenate([norm, *[p for p in per_axis if p is not None]]), "m")
     for a, (values, color) in enumerate(zip(per_axis, _AXIS_COLORS, strict=True)):
         if values is not None:
-            ax_p.plot(t, np.asarray(values) * factor, color=color, linewidth=1.0)
+            _plot_t(ax_p, t, np.asarray(values) * factor, color=color, linewidth=1.0)
             legend.add(f"e_{'xyz'[a]} (task axis)", color=color, linewidth=1.0)
-    ax_p.plot(t, norm * factor, color=_ERR_COLOR, linewidth=1.8)
+    _plot_t(ax_p, t, norm * factor, color=_ERR_COLOR, linewidth=1.8)
     legend.add("|X_d − x|", color=_ERR_COLOR, linewidth=1.8)
     ax_p.axhline(0.0, color="black", linewidth=0.6)
     ax_p.set_title("end effector (task space): position error X_d − x", fontsize=10, y=1.0)
@@ -443,10 +446,41 @@ def _task_row(
     if ax_r is not None:
         rot = np.asarray(ts["ee_error/orientation"], dtype=np.float64)
         rfactor, runit = si_scale(rot, "rad")
-        ax_r.plot(t, rot * rfactor, color=_ERR_COLOR, linewidth=1.8)
+        _plot_t(ax_r, t, rot * rfactor, color=_ERR_COLOR, linewidth=1.8)
         legend.add("orientation error: angle between R_d and R", color=_ERR_COLOR, linewidth=1.8)
         ax_r.set_title("end effector: orientation error, the angle between R_d and R", fontsize=10, y=1.0)
         ax_r.set_ylabel(f"angle [{runit}]", fontsize=9)
+
+
+def _plot_t(ax: Axes, t: np.ndarray, values: np.ndarray, **style: Any) -> None:
+    """Plot ``values`` against time, decimated to the axes' pixel columns (:func:`decimate`)."""
+    columns = math.ceil(_size(ax)[0] * DPI)
+    ax.plot(*decimate(t, np.asarray(values, dtype=np.float64), columns), **style)
+
+
+def decimate(x: np.ndarray, y: np.ndarray, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of the line ``(x, y)`` (``x`` non-decreasing) that show at ``columns`` columns across
+    its span: in each column the lowest and the highest sample, in their order, and the two ends.
+
+    What is drawn is what the full line draws at that resolution, within a pixel: every peak and the
+    envelope of a fast oscillation stay. A line with fewer than 2 samples per column, or non-finite
+    samples (their gaps), or an ``x`` that goes back, is returned whole.
+    """
+    x, y = np.asarray(x), np.asarray(y)
+    n = len(x)
+    if columns < 1 or n <= 2 * columns + 2 or len(y) != n:
+        return x, y
+    span = float(x[-1] - x[0])
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and span > 0.0):
+        return x, y
+    column = np.minimum(((x - x[0]) * (columns / span)).astype(np.intp), columns - 1)
+    if np.any(np.diff(column) < 0):
+        return x, y
+    starts = np.flatnonzero(np.diff(column, prepend=-1))
+    ends = np.append(starts[1:], n)
+    by_value = np.lexsort((y, column))  # column by column (they are contiguous), each by value
+    keep = np.unique(np.concatenate([by_value[starts], by_value[ends - 1], [0, n - 1]]))
+    return x[keep], y[keep]
 
 
 def _main_plane(ee: np.ndarray, ee_des: np.ndarray | None) -> tuple[int, int]:
