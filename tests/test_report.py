@@ -3,6 +3,7 @@ readable at 1 to 7 joints (trackctl.output.figures.layout_problems), named as me
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 
@@ -198,6 +199,20 @@ def test_the_time_plots_share_one_t_axis_labelled_on_the_bottom_row(runs):
         assert len(ticks) >= 3 and all(y_lo <= v <= y_hi for v in ticks)
         for line in ax.get_lines():
             assert y_lo <= np.min(line.get_ydata()) and np.max(line.get_ydata()) <= y_hi
+
+
+def test_writing_a_report_leaves_the_garbage_collector_as_it_was(tmp_path):
+    joints = (JointInfo("a"),)
+    kwargs = dict(title="gc", timeseries=synthetic(joints), metrics={"status": "ok"}, joints=joints)
+    assert gc.isenabled()
+    write_report(tmp_path / "on.png", **kwargs)
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        write_report(tmp_path / "off.png", **kwargs)
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
 
 
 def test_run_with_report_writes_the_png(tmp_path, capsys):
