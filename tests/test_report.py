@@ -22,6 +22,7 @@ from trackctl.output.report import (
     report_for_result,
     write_report,
 )
+from trackctl.output.tables import fmt
 from trackctl.run import run_scenario
 
 
@@ -101,6 +102,12 @@ def test_a_task_space_run_leads_with_the_cartesian_error(runs):
 def test_a_joint_space_run_has_no_task_row(runs):
     fig = figure_for_result(runs["ur5_quintic_pd"])
     assert not any(label.startswith("task space") for label in ylabels(fig))
+
+
+def test_the_table_shows_the_real_time_factor_from_the_timing_section(runs):
+    metrics = runs["ur5_quintic_pd"].metrics
+    rows = {r[0]: r[1] for r in _metrics_rows(metrics, (), None)}
+    assert rows["real_time_factor"] == fmt(metrics["timing"]["real_time_factor"])
 
 
 def test_torque_drives_show_the_torque_and_voltage_drives_voltage_and_current(runs):

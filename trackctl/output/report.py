@@ -44,6 +44,7 @@ from trackctl.output.metrics import JOINT_METRICS, TASK_METRICS
 from trackctl.output.scale import si_scale
 from trackctl.output.style import TASK_AXES, hex_color
 from trackctl.output.tables import fmt
+from trackctl.scenario.expect import metric_value
 from trackctl.sim.robot import combined_unit, joint_units
 
 if TYPE_CHECKING:
@@ -611,7 +612,7 @@ def _metrics_rows(
 
     def row(key: str, value: str | None = None) -> tuple[str, str, str, str]:
         fallback = joint_unit if key in JOINT_METRICS else "s" if key.endswith("_s") else ""
-        shown = fmt(metrics.get(key)) if value is None else value
+        shown = fmt(metric_value(metrics, key)) if value is None else value
         return (key, shown, units.get(key, fallback), verdicts.pop(key, ""))
 
     rows: list[tuple[str, str, str, str]] = [("status", str(metrics.get("status", "")), "", "")]
@@ -628,7 +629,9 @@ def _metrics_rows(
     if any(j.voltage_drive for j in joints):
         drive_keys = ["peak_voltage", "peak_current", *drive_keys]
     rows += [
-        row(key) for key in [*drive_keys, "sim_steps", "sim_time_s", "real_time_factor"] if key in metrics
+        row(key)
+        for key in [*drive_keys, "sim_steps", "sim_time_s", "real_time_factor"]
+        if metric_value(metrics, key) is not None  # real_time_factor: in the timing section
     ]
     if metrics.get("status") == "diverged":
         rows.append(
