@@ -35,10 +35,10 @@ class TickRows:
     """The matrices [B | f[i]] of the ticks i of a run, so that B y + f[i] is one product.
 
     A law whose command is u_i = B y + f[i] (f: a per-tick vector, e.g. the reference terms) keeps
-    y1 = [y; 1] and computes u_i = ``rows[j]`` @ y1 for tick i = k·BLOCK + j. The matrices live in
-    one block of :attr:`BLOCK` ticks: B is written once, f's rows for block k go into the last
-    column when the law enters it (``if k != rows.block: rows.fill(k)``); memory stays constant
-    whatever the run's length.
+    y1 = [y; 1] and computes u_i = ``rows[j]`` @ y1 (``dots[j](y1, out)``) for tick i = k·BLOCK + j.
+    The matrices live in one block of :attr:`BLOCK` ticks: B is written once, f's rows for block k
+    go into the last column when the law enters it (``if k != rows.block: rows.fill(k)``); memory
+    stays constant whatever the run's length.
     """
 
     BLOCK: ClassVar[int] = 256
@@ -49,6 +49,8 @@ class TickRows:
         self._blocks = np.empty((self.BLOCK, b.shape[0], b.shape[1] + 1))
         self._blocks[:, :, :-1] = b
         self.rows = list(self._blocks)  # the block's matrices (views), made once
+        # their bound products: ``dots[j](y1, out)`` is ``rows[j] @ y1`` without np.dot's dispatch
+        self.dots = [row.dot for row in self.rows]
         self.block = -1  # the block whose f rows are in place
 
     def set_constant(self, b: np.ndarray) -> None:

@@ -56,12 +56,16 @@ more joints than task rows.
 Torque drives take τ; voltage drives U_a = R_a τ/(k_a·gear) + k_b·gear·q̇ [V]
 (:func:`trackctl.sim.drive.voltage_for_torque`), exact for L_a = 0 below the limits.
 
-Per tick the law takes about twenty calls: J and J̇ by ``mj_jacSite``/``mj_jacDot``,
-E, J q̇ and J̇ q̇ side by side in one vector y so that Ẍ* − J̇ q̇ = P[i] + S y is one product
-(P = Ẍ_d + K_v Ẋ_d precomputed for the run), the orientation error from ``mju_subQuat`` of
-the step's ``site_xquat`` rotated to the world frame, and for a redundant arm the projected
+Per tick the law takes fifteen calls (eighteen for a redundant arm), each one MuJoCo or NumPy
+call on arrays bound once per run: J and J̇ by ``mj_jacSite``/``mj_jacDot``, written straight into
+the columns of one block B whose product with the joint velocity gives [J q̇; J̇ q̇; q̇] at once;
+the orientation error from ``mju_subQuat`` of the step's ``site_xquat`` rotated to the world
+frame; Ẍ* − J̇ q̇ = [S | P[i]] u as one product (P = Ẍ_d + K_v Ẋ_d of every tick in the last
+column, :class:`~trackctl.controllers.affine.TickRows`); for a redundant arm the projected
 posture torque folded into the one solve with Λ:
-τ = Jᵀ Λ (Ẍ* − J̇ q̇ − J D⁻¹ τ_N) + h + G + F_v + τ_N (the same as above, regrouped).
+τ = Jᵀ Λ (Ẍ* − J̇ q̇ − J D⁻¹ τ_N) + h + G + F_v + τ_N (the same as above, regrouped);
+and τ = B u, one product over the same vector u that holds every operand (F, h + G, E, J q̇,
+J̇ q̇, q̇, and for a redundant arm q and J D⁻¹ τ_N).
 """
 
 from __future__ import annotations
@@ -75,6 +79,7 @@ import numpy as np
 
 from trackctl.config import PerAxis, PerJoint, param, unit_mass_gains
 from trackctl.controller import Controller, Law, Plant, Run
+from trackctl.controllers.affine import TickRows
 from trackctl.errors import ConfigError
 from trackctl.sim.plant import joint_viscous_friction
 from trackctl.sim.taskspace import axes, require_task_space
@@ -127,7 +132,6 @@ class CartesianDecoupled(Controller):
         self.lambda_inv = np.zeros((rows, rows))  # Λ⁻¹ = J D⁻¹ Jᵀ
         self._chol = np.zeros((rows, rows))  # its Cholesky factor
         self._acc = np.zeros(rows)  # Ẍ* − J̇ q̇
-        self._tmp = np.zeros(rows)
         self._tau = np.zeros(n)
         self._tau_null = np.zeros(n)
         self._tmp_n = np.zeros(n)
@@ -177,10 +181,16 @@ class CartesianDecoupled(Controller):
     def start(self, run: Run) -> Law:
         """The law on the run's data at the measured state (module docstring).
 
-        Memory is laid out so that products replace sums: one column-major block B holds
-        J and J̇ as columns (MuJoCo writes their rows there), then I and the friction and
-        posture gains, so that ``B[:, :2r].T @ q̇`` is [J q̇; J̇ q̇] and τ = B u with
-        u = [F; 0; h + G; z; 1] is Jᵀ F + h + G + F_v + τ_N in one product.
+        Memory is laid out so that products replace sums. One vector u holds every operand
+        of the tick and one column-major block B their coefficients in τ:
+
+            u = [F | 0 | h + G | E | J q̇ | J̇ q̇ | q̇ | (q | J D⁻¹ τ_N) | 1]
+            B = [Jᵀ | J̇ᵀ | I | 0 | 0 | 0 | f (− d_N) | (−k_N | 0) | (c_N)]
+
+        so that τ = B u = Jᵀ F + h + G + F_v (+ τ_N) is one product. MuJoCo writes J and J̇ as
+        rows into B's first 2r columns, so that B[:, :2r + n]ᵀ q̇ = [J q̇; J̇ q̇; q̇] fills u's
+        middle in one product (the zeros of u face J̇ in τ). Ẍ* − J̇ q̇ (− J D⁻¹ τ_N) is
+        [S | P[i]] u[E:], one product with the tick's row of P in the last column.
         """
         table = run.reference
         if table.x is None or table.quat is None or table.dx is None or table.ddx is None:
@@ -189,43 +199,55 @@ class CartesianDecoupled(Controller):
         rows, n = self.rows, self.n
         site = self.plant.ee_site
         body = int(m.site_bodyid[site])
-        z, dq = run.z, run.dq
+        q, dq = run.q, run.dq
         self._reset()
-        nz = z.shape[0]
-        width = 2 * rows + n + nz + 1
-        big = np.zeros((n, width), order="F")  # columns: J rows | J̇ rows | I | gains on z | constant
+        redundant = self.redundant
+        # offsets into u (and the columns of B)
+        o_bias, o_e = 2 * rows, 2 * rows + n
+        o_jq = o_e + rows  # J q̇, J̇ q̇, q̇: the product with q̇
+        o_dq = o_jq + 2 * rows
+        o_q = o_dq + n
+        o_ns = o_q + (n if redundant else 0)
+        o_one = o_ns + (rows if redundant else 0)
+        width = o_one + 1
+        big = np.zeros((n, width), order="F")
         jac, jac_t = big[:, :rows].T, big[:, :rows]  # (rows, n) C-contiguous view, and Jᵀ
-        jj = big[:, : 2 * rows].T  # [J; J̇] (2 rows, n)
         jacp, jacr = jac[:3], jac[3:] if self.params.orientation else None
         jdot = big[:, rows : 2 * rows].T
         jdp, jdr = jdot[:3], jdot[3:] if self.params.orientation else None
-        big[:, 2 * rows : 2 * rows + n] = np.eye(n)  # + h + G
-        gains = big[:, 2 * rows + n : 2 * rows + n + nz]
+        diag = np.arange(n)
+        big[diag, o_bias + diag] = 1.0  # + h + G
         if self.params.friction:  # + F_v = f ⊙ q̇
-            gains[np.arange(n), run.dq_index] += self._friction
-        redundant = self.redundant
-        if redundant:  # + τ_N = c_N − W_N z, with c_N = k_N q_home
-            w_null = np.zeros((n, nz))
-            w_null[np.arange(n), run.q_index] = self.params.null_stiffness
-            w_null[np.arange(n), run.dq_index] = self.params.null_damping
-            c_null = self.params.null_stiffness * self.posture
-            gains -= w_null
-            big[:, -1] = c_null
-            tn = self._tau_null
+            big[diag, o_dq + diag] += self._friction
         u = np.zeros(width)
         u[-1] = 1.0
-        force, bias_part, z_part = u[:rows], u[2 * rows : 2 * rows + n], u[2 * rows + n : -1]
-        # y = [E; J q̇; J̇ q̇]: Ẍ* − J̇ q̇ = Ẍ_d + K_v (Ẋ_d − J q̇) + K_p E − J̇ q̇ = P[i] + S y
-        y = np.zeros(3 * rows)
-        e_pos, e_rot, vel = y[:3], y[3:rows], y[rows:]
-        s_mat = np.hstack([np.diag(self.kp), -np.diag(self.kv), -np.eye(rows)])
-        p_rows = list(table.ddx[:, :rows] + table.dx[:, :rows] * self.kv)
+        force, bias_part, u_dq = u[:rows], u[o_bias:o_e], u[o_jq:o_q]
+        e_pos, e_rot, tail = u[o_e : o_e + 3], u[o_e + 3 : o_jq], u[o_e:]
+        # Ẍ* − J̇ q̇ = Ẍ_d + K_v (Ẋ_d − J q̇) + K_p E − J̇ q̇ = [S | P[i]] u[E:]
+        s_mat = np.zeros((rows, width - o_e - 1))
+        s_mat[:, :rows] = np.diag(self.kp)
+        s_mat[:, rows : 2 * rows] = -np.diag(self.kv)
+        s_mat[:, 2 * rows : 3 * rows] = -np.eye(rows)
+        if redundant:  # + τ_N = c_N − k_N q − d_N q̇, and its task share − J D⁻¹ τ_N
+            stiffness, damping = self.params.null_stiffness, self.params.null_damping
+            c_null = stiffness * self.posture
+            big[diag, o_dq + diag] -= damping
+            big[diag, o_q + diag] = -stiffness
+            big[:, -1] = c_null
+            s_mat[:, o_ns - o_e : o_one - o_e] = -np.eye(rows)
+            null = np.zeros((n, width - o_dq))  # τ_N = N u[q̇:]
+            null[diag, diag] = -damping
+            null[diag, n + diag] = -stiffness
+            null[:, -1] = c_null
+            q_part, ns_part, u_null, tn = u[o_q:o_ns], u[o_ns:o_one], u[o_dq:], self._tau_null
+        acc_rows = TickRows(s_mat, table.ddx[:, :rows] + table.dx[:, :rows] * self.kv)
+        acc_dots, block = acc_rows.dots, TickRows.BLOCK
         x_rows, quat_rows = list(table.x), list(table.quat)
         xpos, xquat = d.site_xpos[site], d.site_xquat[site]
         xmat = d.site_xmat[site].reshape(3, 3)
         orientation = self.params.orientation
         local = np.zeros(3)
-        acc, jminv, chol, bias, tmp_r = self._acc, self._jminv, self._chol, d.qfrc_bias, self._tmp
+        acc, jminv, chol, bias = self._acc, self._jminv, self._chol, d.qfrc_bias
         iterate = [self._v, self._w]  # inverse iteration: the latest estimate first
         commands = self.plant.commands
         torque_only = not commands.any_voltage
@@ -234,21 +256,19 @@ class CartesianDecoupled(Controller):
         eps2 = 2.0 * self._eps
         jac_site, jac_dot, solve_m = mujoco.mj_jacSite, mujoco.mj_jacDot, mujoco.mj_solveM
         chol_factor, chol_solve, normalize = mujoco.mju_cholFactor, mujoco.mju_cholSolve, mujoco.mju_normalize
-        sub_quat, subtract, add = mujoco.mju_subQuat, np.subtract, np.add
+        sub_quat, subtract = mujoco.mju_subQuat, np.subtract
         # bound once: ndarray.dot skips np.dot's dispatch
-        jj_dot, xmat_dot, s_dot, jminv_dot, big_dot = jj.dot, xmat.dot, s_mat.dot, jminv.dot, big.dot
-        null_dot = w_null.dot if redundant else None
+        dq_dot, xmat_dot, jminv_dot, big_dot = big[:, : o_bias + n].T.dot, xmat.dot, jminv.dot, big.dot
+        null_dot = null.dot if redundant else None
 
         def tick(i: int) -> None:
             jac_site(m, d, jacp, jacr, site)
             jac_dot(m, d, jdp, jdr, xpos, body)
-            jj_dot(dq, vel)
+            dq_dot(dq, u_dq)  # [J q̇; J̇ q̇; q̇]
             subtract(x_rows[i], xpos, e_pos)
             if orientation:  # r(q_d ⊗ q⁻¹) = R(q) r(q⁻¹ ⊗ q_d)
                 sub_quat(local, quat_rows[i], xquat)
                 xmat_dot(local, e_rot)
-            s_dot(y, acc)
-            add(acc, p_rows[i], acc)
             # J D⁻¹ and the Cholesky factor of Λ⁻¹ = J D⁻¹ Jᵀ; σ_min by one inverse iteration
             solve_m(m, d, jminv, jac)
             jminv_dot(jac_t, chol)
@@ -271,17 +291,19 @@ class CartesianDecoupled(Controller):
                 iterate[0][:] = self._v
                 if self._damped is not None:
                     self.singular_ticks += 1
-            if null_dot is not None:  # Λ (Ẍ* − J̇ q̇ − J D⁻¹ τ_N)
-                null_dot(z, tn)
-                subtract(c_null, tn, tn)
-                jminv_dot(tn, tmp_r)
-                subtract(acc, tmp_r, acc)
-            if self._damped is None:
+            if null_dot is not None:  # τ_N and J D⁻¹ τ_N into u
+                q_part[:] = q
+                null_dot(u_null, tn)
+                jminv_dot(tn, ns_part)
+            k, j = divmod(i, block)
+            if k != acc_rows.block:
+                acc_rows.fill(k)
+            acc_dots[j](tail, acc)  # Ẍ* − J̇ q̇ (− J D⁻¹ τ_N)
+            if self._damped is None:  # F = Λ (…)
                 chol_solve(force, chol, acc)
             else:
                 self.apply_lambda(acc, force)
             bias_part[:] = bias
-            z_part[:] = z
             big_dot(u, tau)  # Jᵀ F + h + G + F_v (+ τ_N)
             if not torque_only:
                 commands.command(tau, dq, out, tmp_n)

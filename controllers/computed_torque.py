@@ -101,7 +101,7 @@ class ComputedTorque(Controller):
         b[rows, width + run.dq_index] += tg * model.friction_coef + eg
         head, bias_part, tail, state1 = y1[:nv], y1[nv : 2 * nv], y1[width : width + nz], y1[width:]
         acc_rows = TickRows(-wv, a)  # v = [−W_v | A[i]] [z; 1]
-        wa_rows, b_dot, dot, block = acc_rows.rows, b.dot, np.dot, TickRows.BLOCK
+        wa_dots, b_dot, block = acc_rows.dots, b.dot, TickRows.BLOCK
         out, z, acc = run.command, run.z, np.zeros(nv)
         direct = out.flags.c_contiguous and out.dtype == np.float64
         result = out if direct else np.zeros(n)
@@ -113,7 +113,7 @@ class ComputedTorque(Controller):
                 if k != acc_rows.block:
                     acc_rows.fill(k)
                 tail[:] = z
-                dot(wa_rows[j], state1, acc)  # v
+                wa_dots[j](state1, acc)  # v
                 mul_m(m, d, head, acc)  # D v (the step's mass matrix)
                 bias_part[:] = bias  # h + G
                 b_dot(y1, result)
@@ -128,7 +128,7 @@ class ComputedTorque(Controller):
             if k != acc_rows.block:
                 acc_rows.fill(k)
             tail[:] = z
-            dot(wa_rows[j], state1, acc)
+            wa_dots[j](state1, acc)
             np.take(acc, dofs, out=v, mode="clip")
             model.inverse_dynamics(q, dq, v, terms, measured=True)  # D_a v + h_a + G_a
             b_dot(y1, result)

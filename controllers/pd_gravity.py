@@ -179,21 +179,22 @@ class PDGravity(Controller):
             )
 
         law_rows = TickRows(b, f)
-        rows_j, dot, block, z, out = law_rows.rows, np.dot, TickRows.BLOCK, run.z, run.command
+        dots, block, z, out = law_rows.dots, TickRows.BLOCK, run.z, run.command
         tail = y[-1 - len(z) : -1]
         direct = out.flags.c_contiguous and out.dtype == np.float64
         result = out if direct else np.zeros(n)
+        total = subtree_mass.data  # a memoryview: its items are Python floats, no NumPy scalar a tick
 
         def law(i: int) -> None:
             k, j = divmod(i, block)
-            if subtree_mass[0] != mass[0] and reweight is not None:
+            if total[0] != mass[0] and reweight is not None:
                 reweight()
                 law_rows.set_constant(b)
             if k != law_rows.block:
                 law_rows.fill(k)
             fill()
             tail[:] = z
-            dot(rows_j[j], y, result)
+            dots[j](y, result)
             if not direct:
                 out[:] = result
 
