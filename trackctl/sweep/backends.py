@@ -29,6 +29,8 @@ import multiprocessing as mp
 import os
 import signal
 import sys
+import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
@@ -47,6 +49,8 @@ from trackctl.sweep.cases import (
     run_chunk,
     warm_up,
 )
+from trackctl.sweep.plots import PlotJob
+from trackctl.sweep.plotter import PlotOutcome, PlotRequest, Plotters, draw_here
 from trackctl.sweep.spec import Case
 
 OnRow = Callable[[dict[str, Any]], None]
@@ -58,6 +62,7 @@ class Backend(Protocol):
     label: str
     workers: int
     chunk_target_s: float
+    started_at: float | None  # perf_counter when the first case started (None before run)
 
     def __enter__(self) -> Backend: ...
 
@@ -69,6 +74,15 @@ class Backend(Protocol):
 
     def run(self, job: Job, cases: Sequence[Case], estimate: Estimate, on_row: OnRow) -> None:
         """Run every case; call ``on_row`` (in the driver) once per finished case."""
+        ...
+
+    def want_plots(self, n_plots: int) -> None:
+        """The sweep will draw ``n_plots`` plots: prepare for them (a process that imports matplotlib
+        while the cases run, when a CPU is spare), or nothing."""
+        ...
+
+    def draw_plots(self, request: PlotRequest, jobs: Sequence[PlotJob]) -> PlotOutcome:
+        """Draw the plots (only once every row is on disk)."""
         ...
 
 
@@ -94,6 +108,7 @@ class SerialBackend:
     label = "serial"
     workers = 1
     chunk_target_s = 0.0
+    started_at: float | None = None
 
     def __enter__(self) -> SerialBackend:
         return self
@@ -107,8 +122,16 @@ class SerialBackend:
     def run(self, job: Job, cases: Sequence[Case], estimate: Estimate, on_row: OnRow) -> None:
         """Run the cases in order."""
         warm_up(job)
+        self.started_at = time.perf_counter()
         for case in cases:
             on_row(run_case(job, case))
+
+    def want_plots(self, n_plots: int) -> None:
+        """Plots are drawn in this process."""
+
+    def draw_plots(self, request: PlotRequest, jobs: Sequence[PlotJob]) -> PlotOutcome:
+        """In this process, one after the other (figures a test can inspect)."""
+        return draw_here(request, jobs)
 
 
 # ---------------------------------------------------------------- local process pool
@@ -184,10 +207,15 @@ class LocalPool:
             raise ConfigError("--workers", f"must be >= 1, got {workers}")
         self.workers = workers
         self.label = f"local pool ({workers} worker{'s' if workers != 1 else ''})"
+        self._forkserver = start_method == "forkserver"
         self._ctx: Any = mp.get_context(start_method)
-        if start_method == "forkserver":  # effective until this process's fork server starts
+        if self._forkserver:  # effective until this process's fork server starts
             self._ctx.set_forkserver_preload(list(FORKSERVER_PRELOAD))
         self._pool: list[_Worker] = []
+        self._starter: threading.Thread | None = None
+        self._start_error: BaseException | None = None
+        self._plotters: Plotters | None = None
+        self.started_at: float | None = None
 
     def __enter__(self) -> LocalPool:
         return self
@@ -195,6 +223,9 @@ class LocalPool:
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
+        self._join_starter(raise_error=False)
+        if self._plotters is not None:
+            self._plotters.close()
         self._stop(graceful=exc_type is None)
 
     def _start(self, job: Job) -> _Worker:
@@ -202,8 +233,11 @@ class LocalPool:
         process = self._ctx.Process(
             target=_worker_main, args=(child, job), daemon=True, name="trackctl-sweep"
         )
-        with _worker_env():
+        if self._forkserver:  # the fork server's environment is the workers': set when it started
             process.start()
+        else:
+            with _worker_env():
+                process.start()
         child.close()
         worker = _Worker(process, parent)
         self._pool.append(worker)
@@ -225,16 +259,71 @@ class LocalPool:
             worker.conn.close()
         self._pool.clear()
 
+    def _spare_cpus(self) -> int:
+        return max(0, default_workers() - self.workers)
+
+    def want_plots(self, n_plots: int) -> None:
+        """Draw the plots in up to ``n_plots`` processes of the fork server (at most one per CPU), each
+        started when a CPU is spare: with the workers if the pool leaves a CPU free, else when a worker
+        runs out of cases (:mod:`trackctl.sweep.plotter`)."""
+        if n_plots > 0 and self._plotters is None:
+            self._plotters = Plotters(self._ctx, min(n_plots, default_workers()))
+
     def prestart(self, job: Job, n_cases: int) -> None:
-        """Spawn the workers now: their imports overlap the driver's validation of the cases."""
-        for _ in range(min(self.workers, n_cases) - len(self._pool)):
-            self._start(job)
+        """Start the workers without waiting for them: the driver validates the cases meanwhile.
+
+        The fork server is launched here (it then imports numpy, MuJoCo and trackctl, ~0.5 s, on
+        another CPU); a background thread asks it for the workers, which blocks until it is ready.
+        """
+        self._join_starter()
+        missing = min(self.workers, n_cases) - len(self._pool)
+        if missing <= 0:
+            return
+        if not self._forkserver:  # spawn / fork: started here, in this thread
+            for _ in range(missing):
+                self._start(job)
+            return
+        from multiprocessing import forkserver
+
+        with _worker_env():  # the fork server's environment, hence every worker's (unless already up)
+            forkserver.ensure_running()
+        spare = self._spare_cpus()
+
+        def start() -> None:
+            try:
+                for _ in range(missing):
+                    self._start(job)
+                if self._plotters is not None and spare:
+                    self._plotters.start(spare)
+            except BaseException as exc:  # said by the driver's thread in run()
+                self._start_error = exc
+
+        self._starter = threading.Thread(target=start, name="trackctl-sweep-start", daemon=True)
+        self._starter.start()
+
+    def _join_starter(self, *, raise_error: bool = True) -> None:
+        if self._starter is not None:
+            self._starter.join()
+            self._starter = None
+        error, self._start_error = self._start_error, None
+        if error is not None and raise_error:
+            raise error
+
+    def draw_plots(self, request: PlotRequest, jobs: Sequence[PlotJob]) -> PlotOutcome:
+        """On the plotting processes (started now if none is), two plots at once when two run."""
+        self._join_starter(raise_error=False)
+        if self._plotters is None:
+            self.want_plots(len(jobs))
+        assert self._plotters is not None
+        return self._plotters.draw(request, jobs)
 
     def run(self, job: Job, cases: Sequence[Case], estimate: Estimate, on_row: OnRow) -> None:
         """Dispatch chunks to idle workers until every case has a row."""
         chunks = plan_chunks(cases, estimate, self.workers, self.chunk_target_s)
         pending: deque[list[Case]] = deque(list(c) for c in chunks if c)
         startup_failures = 0
+        self.started_at = None
+        run_start = time.perf_counter()
 
         def dispatch(worker: _Worker) -> None:
             worker.chunk, worker.next = (pending.popleft(), 0) if pending else (None, 0)
@@ -242,8 +331,11 @@ class LocalPool:
                 # a worker that already died: its pipe reads EOF below and it counts as lost
                 with contextlib.suppress(BrokenPipeError, OSError):
                     worker.conn.send(worker.chunk)
+            elif self._plotters is not None and worker.process.is_alive():
+                self._plotters.start(1)  # a CPU is spare from now on: matplotlib's import can use it
 
         self.prestart(job, len(cases))
+        self._join_starter()
         for worker in list(self._pool):
             dispatch(worker)
         while True:
@@ -270,6 +362,8 @@ class LocalPool:
                 if kind == "ready":
                     worker.ready = True
                     startup_failures = 0
+                    if self.started_at is None:  # the first case starts now (or started at run())
+                        self.started_at = max(run_start, time.perf_counter())
                 elif kind == "row":
                     worker.next += 1
                     on_row(payload)
@@ -348,6 +442,31 @@ def require_ray() -> None:
         raise ConfigError("--ray", "Ray is not installed; pip install 'trackctl[ray]' (or pip install ray)")
 
 
+#: What starting and stopping a private local Ray costs [s]: ~5.6 s to start and ~1.5 s to stop on the
+#: project's 2-vCPU development machine (Ray 2.61); a sweep whose cases need less computing than this
+#: is said to be too small for ``--ray`` (:func:`ray_startup_warning`).
+RAY_LOCAL_STARTUP_S = 7.0
+
+
+def ray_startup_warning(n_cases: int, work_s: float, cpus: int, startup_s: float | None = None) -> str | None:
+    """The one-line warning for a sweep too small to repay starting a local Ray, or None.
+
+    ``work_s``: the cases' estimated computing time on one CPU (the pilot's cost per case × cases);
+    spread over ``cpus``, it is compared with ``startup_s`` (default :data:`RAY_LOCAL_STARTUP_S`).
+    """
+    startup_s = RAY_LOCAL_STARTUP_S if startup_s is None else startup_s
+    need = work_s / max(cpus, 1)
+    if need >= startup_s:
+        return None
+    cases = f"{n_cases} cases need" if n_cases != 1 else "1 case needs"
+    on = f"{cpus} CPU{'s' if cpus != 1 else ''}"
+    return (
+        f"--ray without --ray-address starts a local Ray, which takes ~{startup_s:.0f} s to start and stop, "
+        f"more than the {cases} (~{need:.2g} s on {on}): the local "
+        "pool (no --ray) finishes sooner; --ray-address ADDR uses a running cluster"
+    )
+
+
 class RayBackend:
     """Chunks as Ray tasks on an existing cluster, or on a local Ray started for the sweep."""
 
@@ -356,15 +475,41 @@ class RayBackend:
     def __init__(self, address: str | None = None, workers: int | None = None) -> None:
         require_ray()
         self.address = address or os.environ.get("RAY_ADDRESS") or None
+        if self.address is not None and self.address.strip().lower() == "local":
+            raise ConfigError(
+                "--ray-address", "'local' would start a new Ray instead of connecting to a running one; "
+                "leave --ray-address (and RAY_ADDRESS) out for a private local Ray"
+            )  # fmt: skip
         self.requested_workers = workers
         self.workers = 0
         self.label = "ray"
         self._owned = False
         self._ray: Any = None
         self._warming: list[Any] = []  # refs of the warm-up tasks (kept until the sweep ends)
+        self.started_at: float | None = None
 
     def __enter__(self) -> RayBackend:
         return self
+
+    @property
+    def starts_local_ray(self) -> bool:
+        """True if :meth:`start` will start a private local Ray (no address, no session in this process)."""
+        if self.address is not None or self._ray is not None:
+            return False
+        ray = sys.modules.get("ray")
+        return ray is None or not ray.is_initialized()
+
+    @property
+    def local_cpus(self) -> int:
+        """The CPUs a private local Ray gets (``--workers``, default every core)."""
+        return self.requested_workers or default_workers()
+
+    def want_plots(self, n_plots: int) -> None:
+        """Plots are drawn in the driver's process."""
+
+    def draw_plots(self, request: PlotRequest, jobs: Sequence[PlotJob]) -> PlotOutcome:
+        """In this process, one after the other."""
+        return draw_here(request, jobs)
 
     def prestart(self, job: Job, n_cases: int) -> None:
         """Warm Ray's workers (imports) while the cases are validated, if Ray is already up.
@@ -401,7 +546,7 @@ class RayBackend:
         if ray.is_initialized():  # the caller's own session (a notebook): use it, leave it running
             self._owned = False
         elif local:
-            cpus = self.requested_workers or default_workers()
+            cpus = self.local_cpus
             ray.init(
                 address="local",
                 num_cpus=cpus,
@@ -434,6 +579,7 @@ class RayBackend:
     def run(self, job: Job, cases: Sequence[Case], estimate: Estimate, on_row: OnRow) -> None:
         """Submit every chunk as a task; hand rows over as tasks finish."""
         ray = self.start()._ray
+        self.started_at = time.perf_counter()
         chunks = plan_chunks(cases, estimate, self.workers, self.chunk_target_s)
         task = ray.remote(num_cpus=1, max_retries=1)(run_chunk)
         job_ref = ray.put(job)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import warnings
@@ -52,6 +53,59 @@ def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: A peak within this relative margin of a limit is within it (a clamped drive sits exactly at its limit).
+RATING_TOLERANCE = 1e-6
+#: The rating columns of a row, after the metrics (:func:`rating_columns`).
+RATING_COLUMNS = ("voltage_rating", "current_rating", "within_rating")
+
+
+def _peak(values: Any) -> float | None:
+    import numpy as np
+
+    array = np.abs(np.asarray(values, dtype=float))
+    if not array.size:
+        return 0.0
+    peak = float(np.max(array))
+    return peak if math.isfinite(peak) else None
+
+
+def rating_columns(
+    drives: Sequence[Any], joints: Sequence[str], timeseries: Mapping[str, Any]
+) -> dict[str, Any]:
+    """Whether a case stayed within its drives' rating, the ratings being the drives' ``voltage_limit``
+    [V] and ``current_limit`` [A] (:class:`~trackctl.sim.drive.DriveConfig` has no other; a motor
+    ``datasheet``'s nominal voltage becomes its ``voltage_limit``), joint by joint from the run's
+    ``voltage/<joint>`` and ``current/<joint>`` time series (what the drive delivered).
+
+    ``voltage_rating`` / ``current_rating``: the lowest limit over the joints, or None when some joint
+    has none. ``within_rating``: False if some joint's peak exceeds one of its limits; else None
+    (unknown) if some joint has no ``voltage_limit`` (any voltage could be asked of it: a
+    ``current_limit`` alone does not bound it) or a peak is not finite; else True. A drive clamps at its
+    limits, so a case that saturates is within its rating (``saturated_fraction`` says how often).
+    """
+    verdicts: list[bool | None] = []
+    for joint, drive in zip(joints, drives, strict=True):
+        checks = [
+            (_peak(timeseries.get(f"{signal}/{joint}", ())), limit)
+            for signal, limit in (("voltage", drive.voltage_limit), ("current", drive.current_limit))
+            if limit is not None
+        ]
+        if any(peak is not None and peak > limit * (1 + RATING_TOLERANCE) for peak, limit in checks):
+            verdicts.append(False)
+        elif drive.voltage_limit is None or any(peak is None for peak, _limit in checks):
+            verdicts.append(None)
+        else:
+            verdicts.append(True)
+    volts = [d.voltage_limit for d in drives]
+    amps = [d.current_limit for d in drives]
+    within = False if False in verdicts else None if None in verdicts or not verdicts else True
+    return {
+        "voltage_rating": min(volts) if volts and None not in volts else None,
+        "current_rating": min(amps) if amps and None not in amps else None,
+        "within_rating": within,
+    }
+
+
 def case_row(case: Case) -> dict[str, Any]:
     """The identifying columns of a case's row (metrics are added by :func:`run_case`)."""
     row: dict[str, Any] = {"case_id": case.case_id, "case_index": case.index}
@@ -83,6 +137,7 @@ def run_case(job: Job, case: Case) -> dict[str, Any]:
         row["warnings"] = " | ".join(result.warnings) or None
         row["status"] = str(result.metrics["status"])
         row.update(flatten_metrics(result.metrics))
+        row.update(rating_columns(result.scenario.drives, result.scenario.joint_names, result.timeseries))
         if row["status"] == "failed":  # the law raised: the run stopped early, its metrics are partial
             row["error"] = result.metrics.get("failure")
     except Exception as exc:  # one case's failure is a row, never an aborted sweep

@@ -5,14 +5,16 @@ from __future__ import annotations
 import contextlib
 import datetime as _dt
 import json
+import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from trackctl.errors import ConfigError, TrackctlError
+from trackctl.errors import ConfigError, TrackctlError, TrackctlWarning
 from trackctl.output.progress import ProgressBar
 from trackctl.sweep.cases import Job, default_workers, flatten_metrics, one_line, pilot_estimate
 from trackctl.sweep.spec import (
@@ -114,8 +116,15 @@ def rows_to_table(rows: Sequence[Mapping[str, Any]], axes: Sequence[str] = ()) -
     return pa.table(columns)
 
 
-def write_results(path: Path, rows: Sequence[Mapping[str, Any]], axes: Sequence[str], name: str) -> None:
-    """Rewrite ``results.parquet`` atomically (temp file + rename): a reader never sees half a file."""
+def write_results(
+    path: Path, rows: Sequence[Mapping[str, Any]], axes: Sequence[str], name: str, *, sync: bool = False
+) -> None:
+    """Rewrite ``results.parquet`` atomically (temp file + rename): a reader never sees half a file.
+
+    ``sync``: the file's data and then the directory entry are flushed to disk (``fsync``) before this
+    returns, so the table survives a crash or a power cut from then on (the final write, before the
+    plots).
+    """
     import pyarrow.parquet as pq
 
     table = rows_to_table(rows, axes)
@@ -124,7 +133,29 @@ def write_results(path: Path, rows: Sequence[Mapping[str, Any]], axes: Sequence[
     table = table.replace_schema_metadata(meta)
     tmp = path.with_name(f".{path.name}.tmp")
     pq.write_table(table, tmp)
+    if sync:
+        _fsync(tmp)
     os.replace(tmp, path)
+    if sync:
+        _fsync(path.parent, directory=True)
+
+
+def _fsync(path: Path, *, directory: bool = False) -> None:
+    """Flush ``path`` (a file, or a directory's entries) to disk; a file system that cannot sync a
+    directory is left at that."""
+    try:
+        fd = os.open(path, os.O_RDONLY)  # a directory opens read-only too (POSIX)
+    except OSError:
+        if directory:
+            return
+        raise
+    try:
+        os.fsync(fd)
+    except OSError:
+        if not directory:
+            raise
+    finally:
+        os.close(fd)
 
 
 #: Every finished row, appended and flushed to disk as it arrives (``results.parquet`` is rewritten
@@ -207,6 +238,10 @@ class SweepResult:
     backend: str
     workers: int
     wall_time_s: float
+    plot_error: str | None = None  # why some plots were not drawn (one line), else None
+    #: Where the time went [s]: ``validate_s``, ``pilot_s``, ``cases_s`` (first case started to last row
+    #: received: the case execution), ``results_s`` (the final, synced write), ``plots_s``, ``total_s``.
+    timings: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def warnings(self) -> list[tuple[str, int]]:
@@ -241,15 +276,15 @@ def default_sweep_dir(name: str) -> Path:
 def _prepare_out(
     out: Path, cases: Sequence[Case], *, resume: bool, overwrite: bool
 ) -> dict[str, dict[str, Any]]:
-    """Check ``out``; return the rows to keep (by case_id) when resuming."""
+    """Check ``out`` (reading only: nothing is written before the backend is up); return the rows to
+    keep (by case_id) when resuming."""
     if out.exists() and not out.is_dir():
         raise ConfigError("--out", f"{out} exists and is not a directory")
     path, journal = out / RESULTS_FILE, out / JOURNAL_FILE
     if not path.exists() and not journal.exists():
         return {}
     if not resume:
-        if overwrite:
-            journal.unlink(missing_ok=True)
+        if overwrite:  # the old journal goes when this sweep writes its first file
             return {}
         raise ConfigError(
             "--out", f"{out} already holds sweep results ({RESULTS_FILE}); pass --resume to continue it, "
@@ -313,8 +348,15 @@ def run_sweep(
     ``out_dir/results.parquet`` whose status is ok or diverged and run the rest. ``keep_runs``:
     each case writes its run directory ``out_dir/runs/<case_id>/``. Results are rewritten
     atomically as cases finish; Ctrl-C raises :class:`SweepInterrupted` after writing them.
+
+    Order: the pool's workers start (in the background) while the cases are validated and the pilot
+    runs; Ray is started or connected to after that, and nothing is written to ``out_dir`` before
+    (a bad ``ray_address`` leaves it as it was). The plots are drawn once ``results.parquet`` holds
+    every row and is synced to disk; a plot that fails is a :class:`~trackctl.errors.TrackctlWarning`
+    (``plot_error``), never a lost result.
     """
     started = time.perf_counter()
+    timings: dict[str, float] = {}
     if workers is not None and workers < 1:
         raise ConfigError("--workers", f"must be >= 1, got {workers}")
     if backend == "ray":
@@ -337,15 +379,30 @@ def run_sweep(
     results_path = out / RESULTS_FILE
     engine = make_backend(backend, workers, ray_address) if todo_ids else None
     backend_label, n_workers = backend, 0
+    plot_jobs = _planned_plots(sweep, expanded, out) if plots else []
 
     with engine if engine is not None else contextlib.nullcontext():
-        if engine is not None:  # a process pool starts (imports MuJoCo) while the cases are validated
+        if engine is not None:  # the pool's workers start while the cases are validated
+            engine.want_plots(len(plot_jobs))
             engine.prestart(job, len(todo_ids))
+        mark = time.perf_counter()
         validated = validate_cases(sweep, expanded)  # a bad case: ConfigError, nothing simulated
+        timings["validate_s"] = time.perf_counter() - mark
         cases, units = validated.cases, validated.units
         todo = [c for c in cases if c.case_id in todo_ids]
+        estimate = None
+        if engine is not None and todo:
+            mark = time.perf_counter()
+            estimate, pilot_metrics = pilot_estimate(job, todo[0], validated.duration)
+            timings["pilot_s"] = time.perf_counter() - mark
+            _check_plot_metrics(sweep.plot, pilot_metrics)
+            if backend == "ray":  # connected before anything is written: a bad address leaves --out alone
+                _warn_if_too_small_for_ray(engine, todo, estimate)
+                engine.start()
 
         out.mkdir(parents=True, exist_ok=True)
+        if overwrite and not resume:
+            (out / JOURNAL_FILE).unlink(missing_ok=True)
         if runs_dir is not None:
             runs_dir.mkdir(exist_ok=True)
         from trackctl.scenario.schema import dump_yaml
@@ -357,9 +414,11 @@ def run_sweep(
                           enabled=None if progress else False, delay=0.0)  # fmt: skip
         counts = dict.fromkeys(STATUSES, 0)
         last_write = 0.0
+        last_row = 0.0
 
         def record(row: dict[str, Any]) -> None:
-            nonlocal last_write
+            nonlocal last_write, last_row
+            last_row = time.perf_counter()
             rows[str(row["case_id"])] = row
             append_row(out / JOURNAL_FILE, row)
             counts[str(row["status"])] = counts.get(str(row["status"]), 0) + 1
@@ -374,51 +433,180 @@ def run_sweep(
                 last_write = now
 
         if engine is not None and todo:
-            estimate, pilot_metrics = pilot_estimate(job, todo[0], validated.duration)
-            _check_plot_metrics(sweep.plot, pilot_metrics)
+            assert estimate is not None
             try:
                 engine.run(job, todo, estimate, record)
             except KeyboardInterrupt:
                 bar.close()
-                write_results(results_path, list(rows.values()), axes, sweep.name)
+                write_results(results_path, list(rows.values()), axes, sweep.name, sync=True)
                 raise SweepInterrupted(len(rows), len(cases), results_path) from None
             finally:
                 bar.close()
             backend_label, n_workers = engine.label, engine.workers
-    write_results(results_path, list(rows.values()), axes, sweep.name)
-    (out / JOURNAL_FILE).unlink(missing_ok=True)  # results.parquet now holds every row
+            if engine.started_at is not None:
+                timings["cases_s"] = max(0.0, last_row - engine.started_at)
+        mark = time.perf_counter()
+        write_results(results_path, list(rows.values()), axes, sweep.name, sync=True)
+        (out / JOURNAL_FILE).unlink(missing_ok=True)  # results.parquet now holds every row, on disk
+        timings["results_s"] = time.perf_counter() - mark
 
-    ordered = tuple(sorted(rows.values(), key=lambda r: int(r["case_index"])))
-    plot_files: list[Path] = []
-    if plots:
-        from trackctl.sweep.plots import plot_sweep
+        ordered = tuple(sorted(rows.values(), key=lambda r: int(r["case_index"])))
+        mark = time.perf_counter()
+        outcome = None
+        if plot_jobs:  # only now: a plot that fails (or a plotting process that dies) loses no result
+            from trackctl.sweep.plots import plan_plots
+            from trackctl.sweep.plotter import PlotRequest, draw_here
 
-        plot_files = plot_sweep(
-            ordered,
-            axes,
-            out,
-            title=sweep.name,
-            metrics=sweep.plot.metrics,
-            x=sweep.plot.x,
-            hue=sweep.plot.hue,
-            units=axis_units(axes, units, sweep.plot.units),
-        )
+            jobs = plan_plots(
+                ordered, axes, out, metrics=sweep.plot.metrics, x=sweep.plot.x, hue=sweep.plot.hue
+            )
+            request = PlotRequest(ordered, sweep.name, axis_units(axes, units, sweep.plot.units))
+            try:
+                outcome = engine.draw_plots(request, jobs) if engine is not None else draw_here(request, jobs)
+            except KeyboardInterrupt:
+                raise SweepInterrupted(len(rows), len(cases), results_path) from None
+        timings["plots_s"] = time.perf_counter() - mark
+    plot_error = None
+    if outcome is not None and outcome.error is not None:
+        total = outcome.failed + len(outcome.files)
+        plot_error = f"{outcome.failed} of {total} plots not drawn ({outcome.error})"
+        warnings.warn(f"{plot_error}; {results_path} is complete", TrackctlWarning, stacklevel=2)
+    timings["total_s"] = time.perf_counter() - started
     return SweepResult(
         spec=sweep,
         cases=tuple(cases),
         rows=ordered,
         out_dir=out,
         results_path=results_path,
-        plots=tuple(plot_files),
+        plots=tuple(outcome.files) if outcome is not None else (),
         n_run=len(todo),
         backend=backend_label,
         workers=n_workers,
-        wall_time_s=time.perf_counter() - started,
+        wall_time_s=timings["total_s"],
+        plot_error=plot_error,
+        timings=timings,
     )
 
 
+def _planned_plots(sweep: SweepSpec, cases: Sequence[Case], out: Path) -> list[Any]:
+    """The plots the sweep will draw, known from its cases' axis values before anything runs."""
+    from trackctl.sweep.cases import case_row
+    from trackctl.sweep.plots import plan_plots
+
+    rows = [case_row(c) for c in cases]
+    return plan_plots(rows, sweep.axes, out, metrics=sweep.plot.metrics, x=sweep.plot.x, hue=sweep.plot.hue)
+
+
+def _warn_if_too_small_for_ray(engine: Any, todo: Sequence[Case], estimate: Any) -> None:
+    """One warning when a private local Ray would take longer to start than the cases to run."""
+    from trackctl.sweep.backends import ray_startup_warning
+
+    if not engine.starts_local_ray:
+        return
+    text = ray_startup_warning(len(todo), sum(estimate.cost(c) for c in todo), engine.local_cpus)
+    if text is not None:
+        warnings.warn(text, TrackctlWarning, stacklevel=3)
+
+
+# ---------------------------------------------------------------- the summary
+
+
+@dataclass(frozen=True)
+class Best:
+    """The sweep's best case by a metric, among the cases known to be within their drives' rating.
+
+    ``feasible``: True, ``row`` is within the rating; None, no case's rating is known (drives without
+    voltage or current limit): ``row`` is the lowest ok case, its feasibility unknown; False, no ok case
+    is within the rating: ``row`` is None and ``lowest`` the lowest regardless. ``left_out``: ok cases
+    not considered (out of rating, or of unknown rating while others are known).
+    """
+
+    metric: str
+    row: Mapping[str, Any] | None
+    feasible: bool | None
+    lowest: Mapping[str, Any] | None
+    left_out: int = 0
+
+
+def best_case(rows: Sequence[Mapping[str, Any]], metric: str) -> Best | None:
+    """The lowest ``metric`` among ok rows within the drives' rating (``within_rating``); None if no ok
+    row has the metric."""
+    ok = [
+        r for r in rows if r.get("status") == "ok" and _is_number(r.get(metric)) and math.isfinite(r[metric])
+    ]
+    if not ok:
+        return None
+
+    def lowest(group: Sequence[Mapping[str, Any]]) -> Mapping[str, Any]:
+        return min(group, key=lambda r: float(r[metric]))
+
+    within = [r for r in ok if r.get("within_rating") is True]
+    unknown = [r for r in ok if r.get("within_rating") is None]
+    if within:
+        return Best(metric, lowest(within), True, lowest(ok), len(ok) - len(within))
+    if unknown and len(unknown) == len(ok):
+        return Best(metric, lowest(ok), None, lowest(ok), 0)
+    return Best(metric, None, False, lowest(ok), len(ok))
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _at(row: Mapping[str, Any], axes: Sequence[str]) -> str:
+    values = ", ".join(f"{k}={row.get(k)!r}" for k in axes if k in row)
+    return f"{values or 'the base scenario'} (case {row['case_id']})"
+
+
+def _needs(row: Mapping[str, Any]) -> str:
+    """``3200 V and 80 A peak``."""
+    parts = [f"{float(row[k]):.4g} {u}" for k, u in (("peak_voltage", "V"), ("peak_current", "A"))
+             if _is_number(row.get(k))]  # fmt: skip
+    return " and ".join(parts) + " peak" if parts else "an unknown peak"
+
+
+def _rating(row: Mapping[str, Any]) -> str:
+    parts = [f"{float(row[k]):.4g} {u}" for k, u in (("voltage_rating", "V"), ("current_rating", "A"))
+             if _is_number(row.get(k))]  # fmt: skip
+    return ", ".join(parts) or "their limits"
+
+
+def _saturated(row: Mapping[str, Any]) -> str:
+    share: Any = row.get("saturated_fraction")
+    if not _is_number(share) or share <= 0:
+        return ""
+    return f", at a limit {100 * float(share):.0f} % of the time"
+
+
+def best_lines(result: SweepResult) -> list[str]:
+    """The summary's lines about the best case (:func:`best_case` by the first plotted metric)."""
+    metric = result.spec.plot.metrics[0]
+    best = best_case(result.rows, metric)
+    if best is None:
+        return []
+    axes = result.spec.axes
+    if best.feasible is True and best.row is not None:
+        row = best.row
+        line = (f"  lowest {metric} {float(row[metric]):.4g} at {_at(row, axes)}, within the drive rating "
+                f"({_needs(row)}{_saturated(row)}; rating {_rating(row)})")  # fmt: skip
+        if best.left_out:
+            line += f"; {best.left_out} ok case(s) out of rating or of unknown rating not considered"
+        return [line]
+    if best.feasible is None and best.row is not None:
+        row = best.row
+        value = float(row[metric])
+        return [f"  lowest {metric} {value:.4g} at {_at(row, axes)}: it needs {_needs(row)}, and the drives "
+                "have no voltage_limit, so whether a real drive can deliver that is unknown (give them one, "
+                "e.g. overrides: {drives.default.voltage_limit: 24})"]  # fmt: skip
+    low = best.lowest
+    assert low is not None
+    return [f"  no case is within the drive rating ({_rating(low)}): none is the best; lowest {metric} "
+            f"regardless {float(low[metric]):.4g} at {_at(low, axes)}, needing {_needs(low)}"]  # fmt: skip
+
+
 def format_summary(result: SweepResult) -> str:
-    """A few lines for stdout: counts, the best case by the first plotted metric, the files."""
+    """A few lines for stdout: counts, the best case by the first plotted metric (within the drives'
+    rating, :func:`best_case`), the files."""
     counts = result.counts
     n = len(result.rows)
     resumed = n - result.n_run
@@ -428,14 +616,8 @@ def format_summary(result: SweepResult) -> str:
         + (f", on {result.backend}" if result.n_run else "")
         + f") in {result.wall_time_s:.1f} s",
         f"  ok {counts['ok']}, diverged {counts['diverged']}, failed {counts['failed']}",
+        *best_lines(result),
     ]
-    metric = result.spec.plot.metrics[0]
-    ok = [r for r in result.rows if r["status"] == "ok" and isinstance(r.get(metric), int | float)]
-    if ok:
-        best = min(ok, key=lambda r: float(r[metric]))
-        values = ", ".join(f"{k}={best.get(k)!r}" for k in result.spec.axes if k in best)
-        lines.append(f"  lowest {metric} {float(best[metric]):.4g} at {values or 'the base scenario'} "
-                     f"(case {best['case_id']})")  # fmt: skip
     files = [result.results_path.name, *(p.name for p in result.plots)]
     lines.append(f"wrote {', '.join(files)} to {result.out_dir}")
     return "\n".join(lines)
