@@ -1,26 +1,42 @@
-"""Sweep scaling benchmark: ``python -m trackctl.bench.sweep [--cases N] [--repeats R] ...``.
+"""Sweep benchmark: ``python -m trackctl.bench.sweep [--command-repeats N] [--repeats R] ...``.
 
-One sweep (default: the UR5 quintic scenario, 3 s simulated per case, 64 cases over
-controller.wn × controller.zeta) is run with the local pool at 1 and 2 workers and on a
-local Ray with 2 CPUs, ``--repeats`` times each (interleaved, so background load hits every
-configuration alike). Each time is a whole :func:`trackctl.sweep.runner.run_sweep` call as a user
-sees it (validation, pilot, worker start-up, results file; no plots); each pool run starts
-its fork server anew, as a ``trackctl sweep`` command does. Ray is started before
-each of its runs, left to settle until the machine is idle, and stopped after the run (its
-daemons never idle beside the pool's runs); its start-up time is reported on its own line.
-Prints the medians, the speed-up of 2 workers over 1 (target >= 1.8x) and Ray against the
-2-worker pool (target within 15 %), and checks that all three give the same result rows (wall
-times aside). Per run it also reports the CPU time used by anything else on the machine
-(``other CPU``; for the pool, whose workers are the fork server's children, the cases' wall
-time counts as theirs): on a shared or virtual machine, runs with a large value are not comparable.
+Two parts, one run:
+
+1. **The whole command** as a user runs it: ``trackctl sweep single_joint_gains --quiet`` (the shipped
+   sweep: 24 cases, results.parquet and four plots) with ``--workers 1`` and ``--workers 2``, each a
+   fresh process (interpreter start, imports, fork server, validation, pilot, cases, results, plots),
+   ``--command-repeats`` times, interleaved (1, 2, then 2, 1, ...). Its wall time is measured from
+   outside; the sweep's own :attr:`~trackctl.sweep.runner.SweepResult.timings` say how long its
+   case execution took (first case started to last row received). Between the sweeps, the
+   machine's own parallel limit for this work: one raw ``mj_step`` loop of the sweep's model alone,
+   then two at once in two processes (started together, after their imports); the ratio of their
+   throughput (ideally 2) is what two workers can reach here. Printed: the whole command's speed-up
+   2 vs 1 workers (target >= 1.6), the case execution's, the host limit and the case execution's
+   speed-up over that limit (target >= 0.9).
+2. **Scaling** (``--no-scaling`` skips it): one sweep (default: the UR5 quintic scenario, 3 s
+   simulated per case, 64 cases over controller.wn × controller.zeta) run in this process with the
+   local pool at 1 and 2 workers and on a local Ray with 2 CPUs, ``--repeats`` times each
+   (interleaved). Each time is a whole :func:`trackctl.sweep.runner.run_sweep` call (validation,
+   pilot, worker start-up, results file; no plots); each pool run starts its fork server anew, as a
+   ``trackctl sweep`` command does. Ray is started before each of its runs, left to settle until the
+   machine is idle, and stopped after the run; its start-up time is reported on its own line.
+   Prints the medians, the speed-up of 2 workers over 1 (target >= 1.8x) and Ray against the
+   2-worker pool (target within 15 %), and checks that all three give the same result rows (wall
+   times aside). Per run it also reports the CPU time used by anything else on the machine
+   (``other CPU``): on a shared or virtual machine, runs with a large value are not comparable.
+
+The module imports only the standard library at its top: its helpers run as the child processes of
+part 1 (:func:`cli_child`, :func:`raw_child`) and must not cost the measured command anything extra.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -28,14 +44,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from trackctl.bench.loop import cpu_model
-from trackctl.sweep.runner import run_sweep
-from trackctl.sweep.spec import TIMING_COLUMNS
+#: The shipped sweep that part 1 runs, and the targets of issue 16.
+SHIPPED_SWEEP = "single_joint_gains"
+COMMAND_TARGET = 1.6  # whole command, 2 workers over 1
+LIMIT_TARGET = 0.9  # case execution's speed-up over the host's parallel limit
 
 
 def machine() -> str:
     """One line: CPUs, model, Python, MuJoCo and Ray versions."""
     import mujoco
+
+    from trackctl.bench.loop import cpu_model
 
     try:
         import ray
@@ -106,30 +125,196 @@ def _loadavg() -> str:
 
 
 def _physics(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    from trackctl.sweep.spec import TIMING_COLUMNS
+
     return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark and print the table (Markdown)."""
-    parser = argparse.ArgumentParser(
-        prog="python -m trackctl.bench.sweep", description=__doc__.split("\n")[0]
-    )
-    parser.add_argument("--scenario", default="ur5_quintic_pd", help="base scenario (default ur5_quintic_pd)")
-    parser.add_argument("--cases", type=int, default=64, help="number of cases, >= 16 (default 64)")
-    parser.add_argument(
-        "--duration", type=float, default=3.0, help="simulated seconds per case, >= 1 (default 3)"
-    )
-    parser.add_argument("--repeats", type=int, default=3, help="runs of each configuration (default 3)")
-    parser.add_argument("--no-ray", action="store_true", help="skip the Ray configuration")
-    args = parser.parse_args(argv)
-    if args.cases < 16 or args.duration < 1.0 or args.repeats < 1:
-        parser.error("needs --cases >= 16, --duration >= 1 and --repeats >= 1")
+# ---------------------------------------------------------------- part 1: the whole command
+
+
+def cli_child(argv: Sequence[str]) -> int:
+    """``trackctl ARGV`` in this process (a child of :func:`whole_command`), the sweep's
+    :attr:`~trackctl.sweep.runner.SweepResult.timings` written to the JSON file ``argv[0]``."""
+    import trackctl.sweep.runner as runner
+    from trackctl.cli.main import main as cli_main
+
+    path, rest = argv[0], list(argv[1:])
+    real = runner.run_sweep
+    found: dict[str, Any] = {}
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        result = real(*args, **kwargs)
+        found.update(result.timings, n_cases=len(result.rows), plots=len(result.plots))
+        return result
+
+    runner.run_sweep = timed
+    code = cli_main(rest)
+    Path(path).write_text(json.dumps(found), encoding="utf-8")
+    return code
+
+
+_CLI_CHILD = "import sys; from trackctl.bench.sweep import cli_child; sys.exit(cli_child(sys.argv[1:]))"
+_RAW_CHILD = "import sys; from trackctl.bench.sweep import raw_child; raw_child(sys.argv[1:])"
+
+
+def run_command(sweep: str, workers: int, out: Path) -> dict[str, Any]:
+    """One ``trackctl sweep SWEEP --workers N --quiet --out OUT`` in a fresh process: its wall time (from
+    outside: interpreter start to exit) and the sweep's own timings."""
+    timings = out.with_suffix(".json")
+    argv = [sys.executable, "-c", _CLI_CHILD, str(timings), "sweep", sweep, "--workers", str(workers),
+            "--quiet", "--out", str(out)]  # fmt: skip
+    start = time.perf_counter()
+    proc = subprocess.run(argv, capture_output=True, text=True, check=False)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(f"trackctl sweep {sweep} --workers {workers} failed:\n{proc.stderr}")
+    found: dict[str, Any] = json.loads(timings.read_text(encoding="utf-8"))
+    found["wall_s"] = wall
+    found["stderr"] = proc.stderr.strip()
+    return found
+
+
+def raw_child(argv: Sequence[str]) -> None:
+    """A raw ``mj_step`` loop of the model of sweep ``argv[1]``'s first case (a child of
+    :func:`raw_loops`), constant controls: build it, say ``ready``, wait for a line on stdin, then step
+    for ``argv[0]`` seconds and print the steps per second."""
+    import mujoco
+
+    from trackctl.scenario.build import build_robot
+    from trackctl.scenario.schema import apply_overrides, parse_scenario
+    from trackctl.sweep.spec import expand_cases, load_sweep, unset_keys
+
+    seconds, sweep = float(argv[0]), load_sweep(argv[1])
+    case = expand_cases(sweep)[0]
+    scenario = parse_scenario(apply_overrides(unset_keys(sweep.base, sweep.unset), case.overrides),
+                              sweep.base_source)  # fmt: skip
+    model = build_robot(scenario).model
+    data = mujoco.MjData(model)
+    step = mujoco.mj_step
+    for _ in range(2000):  # warm: caches, the interpreter's specialisation
+        step(model, data)
+    print("ready", flush=True)
+    sys.stdin.readline()
+    steps, start = 0, time.perf_counter()
+    end = start + seconds
+    while True:
+        for _ in range(500):
+            step(model, data)
+        steps += 500
+        now = time.perf_counter()
+        if now >= end:
+            break
+    print(f"{steps / (now - start):.1f}", flush=True)
+
+
+def raw_loops(n: int, seconds: float, sweep: str) -> list[float]:
+    """``n`` raw ``mj_step`` loops of ``sweep``'s model at once, one process each (started together once
+    all are ready): the steps per second of each."""
+    from trackctl.sweep.backends import WORKER_ENV
+
+    env = {**WORKER_ENV, **os.environ}  # one BLAS thread, no GL: as a sweep's workers
+    argv = [sys.executable, "-c", _RAW_CHILD, str(seconds), sweep]
+    procs = [
+        subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+        for _ in range(n)
+    ]
+    try:
+        for proc in procs:
+            assert proc.stdout is not None
+            if proc.stdout.readline().strip() != "ready":
+                raise RuntimeError("a raw mj_step loop did not start")
+        for proc in procs:
+            assert proc.stdin is not None
+            proc.stdin.write("go\n")
+            proc.stdin.flush()
+        rates = []
+        for proc in procs:
+            assert proc.stdout is not None
+            rates.append(float(proc.stdout.readline()))
+        return rates
+    finally:
+        for proc in procs:
+            proc.wait(timeout=60)
+
+
+def _median(values: Sequence[float]) -> float:
+    return statistics.median(values) if values else float("nan")
+
+
+def whole_command(args: argparse.Namespace) -> bool:
+    """Part 1 (see the module docstring); True if both targets are met."""
+    from trackctl.sweep.spec import load_sweep
+
+    base = load_sweep(args.sweep).name
+    runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
+    alone: list[float] = []
+    pairs: list[list[float]] = []
+    print(f"## The whole command: trackctl sweep {args.sweep} --quiet --workers 1 | 2, "
+          f"{args.command_repeats} runs each, interleaved\n")  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="trackctl-bench-") as tmp:
+        for repeat in range(args.command_repeats):
+            order = (1, 2) if repeat % 2 == 0 else (2, 1)
+            for workers in order:
+                out = Path(tmp) / f"{repeat}-{workers}"
+                runs[workers].append(run_command(args.sweep, workers, out))
+                print(f"  repeat {repeat + 1}: --workers {workers}  {runs[workers][-1]['wall_s']:6.2f} s",
+                      file=sys.stderr)  # fmt: skip
+            alone.append(raw_loops(1, args.raw_seconds, args.sweep)[0])
+            pairs.append(raw_loops(2, args.raw_seconds, args.sweep))
+            print(f"  repeat {repeat + 1}: raw mj_step  alone {alone[-1]:,.0f}/s, two at once "
+                  f"{sum(pairs[-1]):,.0f}/s", file=sys.stderr)  # fmt: skip
+    phases = ("wall_s", "cases_s", "validate_s", "pilot_s", "wait_s", "results_s", "plots_s", "total_s")
+    med = {w: {k: _median([r[k] for r in runs[w] if k in r]) for k in phases} for w in runs}
+    n_cases = runs[1][0]["n_cases"]
+    print("| configuration | median wall time [s] | all runs [s] | case execution [s] | validate [s] | "
+          "pilot [s] | wait for pool [s] | results [s] | plots [s] | outside run_sweep [s] |")  # fmt: skip
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+    for w in (1, 2):
+        m = med[w]
+        every = ", ".join(f"{r['wall_s']:.2f}" for r in runs[w])
+        outside = _median([r["wall_s"] - r["total_s"] for r in runs[w]])
+        keys = ("cases_s", "validate_s", "pilot_s", "wait_s", "results_s", "plots_s")
+        cells = [f"{m[k]:.3f}" for k in keys]
+        print(f"| --workers {w} | {m['wall_s']:.2f} | {every} | {' | '.join(cells)} | {outside:.2f} |")
+    ratios = [sum(p) / a for p, a in zip(pairs, alone, strict=True)]
+    both = _median([sum(p) for p in pairs])
+    print(f"\nraw mj_step loop of {base}'s model, {args.raw_seconds:g} s each, between the sweeps: alone "
+          f"{_median(alone):,.0f} steps/s; two at once {both:,.0f} steps/s in all (two / one per repeat: "
+          f"{', '.join(f'{r:.2f}' for r in ratios)})")  # fmt: skip
+    command = med[1]["wall_s"] / med[2]["wall_s"]
+    cases = med[1]["cases_s"] / med[2]["cases_s"]
+    limit = _median(ratios)
+    share = cases / limit
+    fixed = {w: med[w]["wall_s"] - med[w]["cases_s"] for w in (1, 2)}
+    print(f"{n_cases} cases; case execution = first case started to last row received (the sweep's timings)")
+    print(f"fixed cost (wall time - case execution), medians: 1 worker {fixed[1]:.2f} s, 2 workers "
+          f"{fixed[2]:.2f} s")  # fmt: skip
+    met_command, met_limit = command >= COMMAND_TARGET, share >= LIMIT_TARGET
+    print(f"whole-command speed-up 2 vs 1 workers: {command:.2f}× (target >= {COMMAND_TARGET}×: "
+          f"{'met' if met_command else 'NOT met'})")  # fmt: skip
+    print(f"case-execution speed-up 2 vs 1 workers: {cases:.2f}×")
+    print(f"host parallel limit (two raw mj_step loops / one): {limit:.2f}×")
+    print(f"case-execution speed-up / host limit: {share:.2f} (target >= {LIMIT_TARGET}: "
+          f"{'met' if met_limit else 'NOT met'})")  # fmt: skip
+    said = sorted({r["stderr"] for w in runs for r in runs[w] if r["stderr"]})
+    for text in said:
+        print(f"(the command said: {text})")
+    print()
+    return met_command and met_limit
+
+
+# ---------------------------------------------------------------- part 2: scaling
+
+
+def scaling(args: argparse.Namespace) -> bool:
+    """Part 2 (see the module docstring); True if every backend gave the same rows."""
+    from trackctl.sweep.runner import run_sweep
+
     spec = sweep_spec(args.scenario, args.cases, args.duration)
     n_cases = len(spec["grid"]["controller.wn"]) * len(spec["grid"]["controller.zeta"])
-    print(f"machine: {machine()}")
-    print(
-        f"sweep: {args.scenario}, {n_cases} cases × {args.duration:g} s simulated, {args.repeats} repeats\n"
-    )
+    print(f"## Scaling: {args.scenario}, {n_cases} cases × {args.duration:g} s simulated, {args.repeats} "
+          "repeats, in this process (no plots)\n")  # fmt: skip
 
     configs: list[tuple[str, dict[str, Any]]] = [
         ("local pool, 1 worker", {"backend": "local", "workers": 1}),
@@ -219,6 +404,43 @@ def main(argv: Sequence[str] | None = None) -> int:
     reference = _physics(rows["local pool, 1 worker"])
     same = all(_physics(r) == reference for r in rows.values())
     print(f"identical result rows on every backend (wall times aside): {'yes' if same else 'NO'}")
+    return same
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark and print its tables (Markdown)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m trackctl.bench.sweep", description=__doc__.split("\n")[0]
+    )
+    parser.add_argument("--sweep", default=SHIPPED_SWEEP, help=f"part 1's sweep (default {SHIPPED_SWEEP})")
+    parser.add_argument("--command-repeats", type=int, default=7,
+                        help="runs of each --workers in part 1 (default 7)")  # fmt: skip
+    parser.add_argument("--raw-seconds", type=float, default=1.0,
+                        help="length of each raw mj_step loop [s] (default 1)")  # fmt: skip
+    parser.add_argument("--no-command", action="store_true", help="skip part 1 (the whole command)")
+    parser.add_argument("--no-scaling", action="store_true", help="skip part 2 (scaling, pool and Ray)")
+    parser.add_argument(
+        "--scenario", default="ur5_quintic_pd", help="part 2's base scenario (default ur5_quintic_pd)"
+    )
+    parser.add_argument("--cases", type=int, default=64, help="part 2: number of cases, >= 16 (default 64)")
+    parser.add_argument(
+        "--duration", type=float, default=3.0, help="part 2: simulated seconds per case, >= 1 (default 3)"
+    )
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="part 2: runs of each configuration (default 3)"
+    )
+    parser.add_argument("--no-ray", action="store_true", help="part 2: skip the Ray configuration")
+    args = parser.parse_args(argv)
+    if args.cases < 16 or args.duration < 1.0 or args.repeats < 1:
+        parser.error("needs --cases >= 16, --duration >= 1 and --repeats >= 1")
+    if args.command_repeats < 1 or args.raw_seconds <= 0:
+        parser.error("needs --command-repeats >= 1 and --raw-seconds > 0")
+    print(f"machine: {machine()}; load average {_loadavg()}\n")
+    same = True
+    if not args.no_command:
+        whole_command(args)
+    if not args.no_scaling:
+        same = scaling(args)
     return 0 if same else 1
 
 

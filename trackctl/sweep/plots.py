@@ -21,6 +21,7 @@ process while the cases run.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -252,14 +253,33 @@ def _tick_labels(values: Sequence[float], lo: float, hi: float, log: bool) -> li
     return [_tick(v) for v in locator.tick_values(lo, hi) if lo <= v <= hi]
 
 
-def _value_locator(values: Sequence[float], log: bool) -> Any:
-    """Ticks of a numeric axis: at the swept values when there are few, else 1-2-5 decades or ~6 steps."""
-    from matplotlib.ticker import FixedLocator, LogLocator, MaxNLocator
+def _spread(values: Sequence[float], log: bool) -> bool:
+    """At most 12 values, no two closer than 7 % of their span (on the axis's scale): room for a tick
+    label at each."""
+    if not 0 < len(values) <= 12:
+        return False
+    at = sorted(math.log(v) if log else v for v in values)
+    span = at[-1] - at[0]
+    return span == 0 or min(b - a for a, b in itertools.pairwise(at)) >= 0.07 * span
 
-    if 0 < len(values) <= 12:
+
+def _log_locator(lo: float, hi: float) -> Any:
+    """Log ticks: at 1, 2, 5 × 10ⁿ over up to three decades, at every decade (or every few) beyond."""
+    from matplotlib.ticker import LogLocator
+
+    decades = math.log10(hi / lo) if lo > 0 and hi > lo else 0.0
+    return LogLocator(subs=(1.0, 2.0, 5.0) if decades <= 3.0 else (1.0,), numticks=9)
+
+
+def _value_locator(values: Sequence[float], log: bool) -> Any:
+    """Ticks of a numeric axis: at the swept values when they are few and spread (a grid), else 1-2-5
+    decades or ~6 steps (sampled values)."""
+    from matplotlib.ticker import FixedLocator, MaxNLocator
+
+    if _spread(values, log):
         return FixedLocator(list(values))
     if log:
-        return LogLocator(subs=(1.0, 2.0, 5.0))
+        return _log_locator(min(values), max(values))
     return MaxNLocator(nbins=6)
 
 
@@ -326,20 +346,20 @@ def _metric_scale(values: Sequence[float], log_ratio: float = 50.0) -> _Scale:
     else:
         pad = 0.05 * (hi - lo) if hi > lo else 0.1 * abs(lo) or 0.5
         limits = (lo - pad, hi + pad)
-    from matplotlib.ticker import LogLocator, MaxNLocator
+    from matplotlib.ticker import MaxNLocator
 
-    locator = LogLocator(subs=(1.0, 2.0, 5.0)) if log else MaxNLocator(nbins=6)
+    locator = _log_locator(*limits) if log else MaxNLocator(nbins=6)
     labels = [_tick(v) for v in locator.tick_values(*limits) if limits[0] <= v <= limits[1]]
     return _Scale([], True, {}, log, limits, labels)
 
 
 def _apply_metric_scale(ax: Any, scale: _Scale, which: str = "y") -> None:
-    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 
     axis = ax.xaxis if which == "x" else ax.yaxis
     if scale.log:
         (ax.set_xscale if which == "x" else ax.set_yscale)("log")
-        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_locator(_log_locator(*scale.limits))
     else:
         axis.set_major_locator(MaxNLocator(nbins=6))
     axis.set_major_formatter(FuncFormatter(_tick))
@@ -484,12 +504,12 @@ def _colourbar(sheet: _Sheet, mappable: Any, norm: Any, label: str, x: float, bo
                height: float) -> Any:  # fmt: skip
     """A colourbar at ``x`` [px] from the left, ``bottom`` and ``height`` [px], plain tick labels."""
     from matplotlib.colors import LogNorm
-    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
 
     cax = sheet.rect(x, bottom, sheet.pt(11.0), height)
     bar = sheet.fig.colorbar(mappable, cax=cax)
     log = isinstance(norm, LogNorm)
-    bar.locator = LogLocator(subs=(1.0, 2.0, 5.0)) if log else MaxNLocator(nbins=6)
+    bar.locator = _log_locator(float(norm.vmin), float(norm.vmax)) if log else MaxNLocator(nbins=6)
     bar.formatter = FuncFormatter(_tick)
     cax.yaxis.set_minor_locator(NullLocator())
     bar.set_label(label, fontsize=_LABEL)
@@ -499,10 +519,10 @@ def _colourbar(sheet: _Sheet, mappable: Any, norm: Any, label: str, x: float, bo
 def _colourbar_room(sheet: _Sheet, norm: Any) -> float:
     """Width of a colourbar with its tick labels and label, plus the gap before it [px]."""
     from matplotlib.colors import LogNorm
-    from matplotlib.ticker import LogLocator, MaxNLocator
+    from matplotlib.ticker import MaxNLocator
 
     lo, hi = float(norm.vmin), float(norm.vmax)
-    locator = LogLocator(subs=(1.0, 2.0, 5.0)) if isinstance(norm, LogNorm) else MaxNLocator(nbins=6)
+    locator = _log_locator(lo, hi) if isinstance(norm, LogNorm) else MaxNLocator(nbins=6)
     labels = [_tick(v) for v in locator.tick_values(lo, hi) if lo <= v <= hi]
     return (
         sheet.pt(12.0) + sheet.pt(11.0) + sheet.pt(_TICK_SPACE) + sheet.width(labels, _TICK)
@@ -549,7 +569,10 @@ def heatmap(
     sheet = _Sheet(7.2, 5.2)
     name = metric_label(metric).split(" [")[0]
     top = sheet.titles(f"{title}: {name} over {x} × {y}", _context(rows, _repeats(rows)))
-    xlabels, ylabels = [_fmt(v) for v in xs], [_fmt(v) for v in ys]
+    xlabels, ylabels = (
+        [_tick(v) if _is_number(v) else _fmt(v) for v in xs],
+        [_tick(v) if _is_number(v) else _fmt(v) for v in ys],
+    )
     rotation = 30.0 if len(xs) > 6 else 0.0
     legend_row = sheet.line(_LEGEND) + sheet.pt(8.0) if handles else 0.0
     bottom = _bottom_margin(sheet, xlabels, rotation) + legend_row

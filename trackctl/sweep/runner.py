@@ -239,8 +239,9 @@ class SweepResult:
     workers: int
     wall_time_s: float
     plot_error: str | None = None  # why some plots were not drawn (one line), else None
-    #: Where the time went [s]: ``validate_s``, ``pilot_s``, ``cases_s`` (first case started to last row
-    #: received: the case execution), ``results_s`` (the final, synced write), ``plots_s``, ``total_s``.
+    #: Where the time went [s]: ``validate_s``, ``pilot_s``, ``wait_s`` (for the first worker, once the
+    #: driver is ready), ``cases_s`` (first case started to last row received: the case execution),
+    #: ``results_s`` (the final, synced write), ``plots_s``, ``total_s``.
     timings: Mapping[str, float] = field(default_factory=dict)
 
     @property
@@ -434,6 +435,7 @@ def run_sweep(
 
         if engine is not None and todo:
             assert estimate is not None
+            run_called = time.perf_counter()
             try:
                 engine.run(job, todo, estimate, record)
             except KeyboardInterrupt:
@@ -444,6 +446,7 @@ def run_sweep(
                 bar.close()
             backend_label, n_workers = engine.label, engine.workers
             if engine.started_at is not None:
+                timings["wait_s"] = max(0.0, engine.started_at - run_called)
                 timings["cases_s"] = max(0.0, last_row - engine.started_at)
         mark = time.perf_counter()
         write_results(results_path, list(rows.values()), axes, sweep.name, sync=True)
