@@ -58,11 +58,34 @@ def test_sweep_scaling_benchmark_runs_and_reports(capsys):
     """``python -m trackctl.bench.sweep`` at its smallest size: both pool sizes, same rows, a verdict."""
     from trackctl.bench.sweep import main as sweep_main
 
-    assert sweep_main(["--cases", "16", "--duration", "1", "--repeats", "1", "--no-ray"]) == 0
+    assert sweep_main(["--no-command", "--cases", "16", "--duration", "1", "--repeats", "1", "--no-ray"]) == 0
     out = capsys.readouterr().out
     assert "| local pool, 1 worker |" in out and "| local pool, 2 workers |" in out
     assert "speed-up 2 workers / 1 worker:" in out
     assert "identical result rows on every backend (wall times aside): yes" in out
+    assert "whole-command" not in out
+
+
+def test_sweep_benchmark_measures_the_whole_command_against_the_host_limit(capsys):
+    """Part 1 once: the shipped sweep as a command at 1 and 2 workers, the raw mj_step loops, the ratios."""
+    from trackctl.bench.sweep import main as sweep_main
+
+    code = sweep_main(["--no-scaling", "--command-repeats", "1", "--raw-seconds", "0.2", "--settle", "0"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "| --workers 1 |" in out and "| --workers 2 |" in out
+    values = {}
+    names = (
+        "whole-command speed-up 2 vs 1 workers",
+        "case-execution speed-up 2 vs 1 workers",
+        "host parallel limit (two raw mj_step loops / one)",
+        "case-execution speed-up / host limit",
+    )
+    for name in names:
+        line = next(line for line in out.splitlines() if line.startswith(name + ": "))
+        values[name] = float(line.split(": ", 1)[1].split("×")[0].split(" ")[0])
+    assert all(math.isfinite(v) and v > 0 for v in values.values()), values
+    assert "(target >= 1.6×:" in out and "(target >= 0.9:" in out
 
 
 def test_quick_measures_the_same_runs_with_fewer_repeats():

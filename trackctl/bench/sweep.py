@@ -254,6 +254,7 @@ def whole_command(args: argparse.Namespace) -> bool:
           f"{args.command_repeats} runs each, interleaved\n")  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="trackctl-bench-") as tmp:
         for repeat in range(args.command_repeats):
+            _settle(args.settle)  # each repeat starts on an idle machine (or after --settle s of waiting)
             order = (1, 2) if repeat % 2 == 0 else (2, 1)
             for workers in order:
                 out = Path(tmp) / f"{repeat}-{workers}"
@@ -417,6 +418,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="runs of each --workers in part 1 (default 7)")  # fmt: skip
     parser.add_argument("--raw-seconds", type=float, default=1.0,
                         help="length of each raw mj_step loop [s] (default 1)")  # fmt: skip
+    parser.add_argument("--settle", type=float, default=15.0,
+                        help="part 1: wait up to S s for an idle machine before each repeat")  # fmt: skip
     parser.add_argument("--no-command", action="store_true", help="skip part 1 (the whole command)")
     parser.add_argument("--no-scaling", action="store_true", help="skip part 2 (scaling, pool and Ray)")
     parser.add_argument(
