@@ -166,11 +166,81 @@ JOURNAL_FILE = "results.rows.jsonl"
 
 def append_row(path: Path, row: Mapping[str, Any]) -> None:
     """Append ``row`` to the journal at ``path`` as one JSON line, flushed and synced."""
-    line = json.dumps(dict(row), default=_plain, allow_nan=True) + "\n"
+    append_rows(path, [row])
+
+
+def append_rows(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    """Append ``rows`` to the journal at ``path``, one JSON line each, then flush and sync once."""
+    text = "".join(json.dumps(dict(row), default=_plain, allow_nan=True) + "\n" for row in rows)
     with path.open("a", encoding="utf-8") as f:
-        f.write(line)
+        f.write(text)
         f.flush()
         os.fsync(f.fileno())
+
+
+class ResultsWriter:
+    """The rows of a running sweep to disk, in a thread of its own, so the driver (which hands the
+    workers their cases) never waits for the disk: each row goes to the journal as it arrives (the rows
+    that came in meanwhile appended together, flushed and synced: ~4 ms each on the development
+    machine, per batch instead of per row), and ``results.parquet`` is rewritten at most once a second.
+    pyarrow is imported here first, while the driver waits for its workers. A kill -9 loses the cases
+    in flight and the rows of the last few milliseconds; an error (a full disk) is raised by the next
+    :meth:`add` or by :meth:`close`."""
+
+    def __init__(self, out: Path, rows: Mapping[str, dict[str, Any]], axes: Sequence[str], name: str) -> None:
+        import queue
+        import threading
+
+        self._journal, self._results = out / JOURNAL_FILE, out / RESULTS_FILE
+        self._rows = dict(rows)  # the writer's own copy: the driver's dict is never read from here
+        self._axes, self._name = tuple(axes), name
+        self._queue: queue.SimpleQueue[dict[str, Any] | None] = queue.SimpleQueue()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._loop, name="trackctl-sweep-results", daemon=True)
+        self._thread.start()
+
+    def add(self, row: dict[str, Any]) -> None:
+        """Queue a finished row (returns at once)."""
+        if self._error is not None:
+            raise self._error
+        self._queue.put(dict(row))
+
+    def close(self) -> None:
+        """Write what is queued, stop the thread; raise its error if it had one."""
+        self._queue.put(None)
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+
+    def _loop(self) -> None:
+        import queue
+
+        import pyarrow.parquet  # noqa: F401 - imported now, while the driver waits for its workers
+
+        last_write = time.perf_counter()
+        done = False
+        while not done:
+            batch = []
+            item = self._queue.get()
+            while True:
+                if item is None:
+                    done = True
+                else:
+                    batch.append(item)
+                try:
+                    item = self._queue.get_nowait()
+                except queue.Empty:
+                    break
+            try:
+                if batch:
+                    append_rows(self._journal, batch)
+                    self._rows.update((str(r["case_id"]), r) for r in batch)
+                if batch and not done and time.perf_counter() - last_write > 1.0:
+                    write_results(self._results, list(self._rows.values()), self._axes, self._name)
+                    last_write = time.perf_counter()
+            except BaseException as exc:  # said in the driver's thread
+                self._error = exc
+                return
 
 
 def _plain(value: Any) -> Any:
@@ -414,36 +484,41 @@ def run_sweep(
         bar = ProgressBar(len(todo), label="sweep", unit="cases", rate_scale=1.0, rate_unit="cases/s",
                           enabled=None if progress else False, delay=0.0)  # fmt: skip
         counts = dict.fromkeys(STATUSES, 0)
-        last_write = 0.0
         last_row = 0.0
+        writer: ResultsWriter | None = None
 
         def record(row: dict[str, Any]) -> None:
-            nonlocal last_write, last_row
+            nonlocal last_row
             last_row = time.perf_counter()
             rows[str(row["case_id"])] = row
-            append_row(out / JOURNAL_FILE, row)
+            assert writer is not None
+            writer.add(row)  # journalled and rewritten by the writer's thread: no disk wait here
             counts[str(row["status"])] = counts.get(str(row["status"]), 0) + 1
             resumed = f"  ({skipped} resumed)" if skipped else ""
             bar.describe(f"diverged {counts['diverged']}  failed {counts['failed']}{resumed}")
             bar.update(sum(counts.values()))
             if on_row is not None:
                 on_row(row)
-            now = time.perf_counter()
-            if now - last_write > 1.0:
-                write_results(results_path, list(rows.values()), axes, sweep.name)
-                last_write = now
 
         if engine is not None and todo:
             assert estimate is not None
+            writer = ResultsWriter(out, rows, axes, sweep.name)
             run_called = time.perf_counter()
             try:
                 engine.run(job, todo, estimate, record)
             except KeyboardInterrupt:
                 bar.close()
+                with contextlib.suppress(Exception):  # the journal holds what it could write
+                    writer.close()
                 write_results(results_path, list(rows.values()), axes, sweep.name, sync=True)
                 raise SweepInterrupted(len(rows), len(cases), results_path) from None
+            except BaseException:
+                with contextlib.suppress(Exception):
+                    writer.close()
+                raise
             finally:
                 bar.close()
+            writer.close()
             backend_label, n_workers = engine.label, engine.workers
             if engine.started_at is not None:
                 timings["wait_s"] = max(0.0, engine.started_at - run_called)
