@@ -215,21 +215,24 @@ def pilot_estimate(job: Job, case: Case, duration: float) -> tuple[Estimate, dic
 def plan_chunks(cases: Sequence[Case], estimate: Estimate, workers: int, target_s: float) -> list[list[Case]]:
     """Group consecutive cases into tasks of about ``target_s`` estimated wall time each.
 
-    A task never carries more than a quarter of a worker's share, so every worker gets work
-    and the tail of the sweep stays balanced.
+    A task never carries more than a quarter of a worker's share of the work still to be grouped
+    (guided self-scheduling), so every worker gets work and the tasks shrink towards the end of the
+    sweep, down to one case each: the workers finish within about one case of each other.
     """
     if not cases:
         return []
-    total = sum(estimate.cost(c) for c in cases)
-    limit = min(target_s, total / (4 * max(workers, 1)))
+    costs = [estimate.cost(c) for c in cases]
+    remaining = sum(costs)
     chunks: list[list[Case]] = [[]]
     cost = 0.0
-    for case in cases:
+    for case, case_cost in zip(cases, costs, strict=True):
+        limit = min(target_s, remaining / (4 * max(workers, 1)))
         if chunks[-1] and cost >= limit:
             chunks.append([])
             cost = 0.0
         chunks[-1].append(case)
-        cost += estimate.cost(case)
+        cost += case_cost
+        remaining -= case_cost
     return chunks
 
 

@@ -51,6 +51,7 @@ _TITLE, _SUBTITLE, _TICK, _LABEL, _LEGEND, _CELL = 12.0, 8.5, 10.0, 10.0, 8.0, 7
 _PAD = 6.0  # figure edge to the outermost text [pt]
 _TICK_SPACE = 3.5 + 3.5  # tick length + tick label pad [pt] (matplotlib's defaults)
 _LABEL_PAD = 4.0  # axis label to tick labels [pt]
+_STEPS = (1.0, 2.0, 2.5, 5.0, 10.0)  # linear ticks every 1, 2, 2.5 or 5 × 10ⁿ
 
 
 def metric_label(metric: str) -> str:
@@ -271,16 +272,23 @@ def _log_locator(lo: float, hi: float) -> Any:
     return LogLocator(subs=(1.0, 2.0, 5.0) if decades <= 3.0 else (1.0,), numticks=9)
 
 
+def _linear_locator() -> Any:
+    """About six linear ticks at 1, 2, 2.5 or 5 × 10ⁿ steps."""
+    from matplotlib.ticker import MaxNLocator
+
+    return MaxNLocator(nbins=6, steps=list(_STEPS))
+
+
 def _value_locator(values: Sequence[float], log: bool) -> Any:
     """Ticks of a numeric axis: at the swept values when they are few and spread (a grid), else 1-2-5
     decades or ~6 steps (sampled values)."""
-    from matplotlib.ticker import FixedLocator, MaxNLocator
+    from matplotlib.ticker import FixedLocator
 
     if _spread(values, log):
         return FixedLocator(list(values))
     if log:
         return _log_locator(min(values), max(values))
-    return MaxNLocator(nbins=6)
+    return _linear_locator()
 
 
 def _limits(values: Sequence[float], log: bool) -> tuple[float, float]:
@@ -346,22 +354,21 @@ def _metric_scale(values: Sequence[float], log_ratio: float = 50.0) -> _Scale:
     else:
         pad = 0.05 * (hi - lo) if hi > lo else 0.1 * abs(lo) or 0.5
         limits = (lo - pad, hi + pad)
-    from matplotlib.ticker import MaxNLocator
 
-    locator = _log_locator(*limits) if log else MaxNLocator(nbins=6)
+    locator = _log_locator(*limits) if log else _linear_locator()
     labels = [_tick(v) for v in locator.tick_values(*limits) if limits[0] <= v <= limits[1]]
     return _Scale([], True, {}, log, limits, labels)
 
 
 def _apply_metric_scale(ax: Any, scale: _Scale, which: str = "y") -> None:
-    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
     axis = ax.xaxis if which == "x" else ax.yaxis
     if scale.log:
         (ax.set_xscale if which == "x" else ax.set_yscale)("log")
         axis.set_major_locator(_log_locator(*scale.limits))
     else:
-        axis.set_major_locator(MaxNLocator(nbins=6))
+        axis.set_major_locator(_linear_locator())
     axis.set_major_formatter(FuncFormatter(_tick))
     axis.set_minor_locator(NullLocator())
     (ax.set_xlim if which == "x" else ax.set_ylim)(*scale.limits)
@@ -504,12 +511,12 @@ def _colourbar(sheet: _Sheet, mappable: Any, norm: Any, label: str, x: float, bo
                height: float) -> Any:  # fmt: skip
     """A colourbar at ``x`` [px] from the left, ``bottom`` and ``height`` [px], plain tick labels."""
     from matplotlib.colors import LogNorm
-    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, NullLocator
 
     cax = sheet.rect(x, bottom, sheet.pt(11.0), height)
     bar = sheet.fig.colorbar(mappable, cax=cax)
     log = isinstance(norm, LogNorm)
-    bar.locator = _log_locator(float(norm.vmin), float(norm.vmax)) if log else MaxNLocator(nbins=6)
+    bar.locator = _log_locator(float(norm.vmin), float(norm.vmax)) if log else _linear_locator()
     bar.formatter = FuncFormatter(_tick)
     cax.yaxis.set_minor_locator(NullLocator())
     bar.set_label(label, fontsize=_LABEL)
@@ -519,10 +526,9 @@ def _colourbar(sheet: _Sheet, mappable: Any, norm: Any, label: str, x: float, bo
 def _colourbar_room(sheet: _Sheet, norm: Any) -> float:
     """Width of a colourbar with its tick labels and label, plus the gap before it [px]."""
     from matplotlib.colors import LogNorm
-    from matplotlib.ticker import MaxNLocator
 
     lo, hi = float(norm.vmin), float(norm.vmax)
-    locator = _log_locator(lo, hi) if isinstance(norm, LogNorm) else MaxNLocator(nbins=6)
+    locator = _log_locator(lo, hi) if isinstance(norm, LogNorm) else _linear_locator()
     labels = [_tick(v) for v in locator.tick_values(lo, hi) if lo <= v <= hi]
     return (
         sheet.pt(12.0) + sheet.pt(11.0) + sheet.pt(_TICK_SPACE) + sheet.width(labels, _TICK)
