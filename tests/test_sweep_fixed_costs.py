@@ -133,26 +133,40 @@ def test_a_plotting_process_that_dies_costs_its_plot_only(tmp_path, monkeypatch)
     assert outcome.failed == 1 and outcome.error == "crash.png: the plotting process died (exit code 9)"
 
 
-def test_plots_are_drawn_beside_the_cases_only_on_a_spare_cpu(monkeypatch, tmp_path):
-    """The plotting process is started with the workers when the pool leaves a CPU free, else only once
-    a worker has run out of cases."""
-    started: list[tuple[int, int]] = []  # (rows recorded so far, processes asked for)
+def test_plotting_processes_start_only_when_a_cpu_is_idle(monkeypatch, tmp_path):
+    """The first plotting process starts while the driver waits for its workers (a fresh interpreter),
+    or at once when the pool leaves a CPU free; the next ones (forked) only once a worker has run out of
+    cases."""
+    started: list[tuple[int, bool, bool]] = []  # (rows so far, spawned, the pool still starting)
     rows_seen: list[Any] = []
     real_start = Plotters.start
+    pools: list[Any] = []
+    real_run = sweep_backends.LocalPool.run
 
-    def start(self: Plotters, count: int = 1) -> None:
-        started.append((len(rows_seen), count))
-        real_start(self, count)
+    def start(self: Plotters, count: int = 1, *, spawn: bool = False) -> None:
+        pool = pools[-1]
+        starting = pool._starter is not None and pool._starter.is_alive()
+        started.append((len(rows_seen), spawn, starting))
+        real_start(self, count, spawn=spawn)
+
+    def run(self: Any, *args: Any) -> None:
+        pools.append(self)
+        real_run(self, *args)
 
     monkeypatch.setattr(Plotters, "start", start)
+    monkeypatch.setattr(sweep_backends.LocalPool, "run", run)
     monkeypatch.setattr(sweep_backends, "default_workers", lambda: 2)
     spec = dict(LINE, grid={"controller.kp": [float(k) for k in range(1, 9)]})
     run_sweep(spec, out_dir=tmp_path / "one", workers=1, on_row=rows_seen.append)
-    assert started and started[0] == (0, 1)  # one worker on two CPUs: at once, before any row
+    assert started[0][:2] == (0, True)  # one worker on two CPUs: before any row, a fresh interpreter
+    for rows, spawned, starting in started:
+        assert spawned == (rows == 0) and (spawned or not starting)
     started.clear()
     rows_seen.clear()
+    pools.clear()
     run_sweep(spec, out_dir=tmp_path / "two", workers=2, on_row=rows_seen.append)
-    assert started and started[0][0] >= 1  # two workers on two CPUs: not before the queue ran dry
+    for rows, spawned, starting in started:  # two workers on two CPUs: never beside two computing ones
+        assert (spawned and rows == 0 and starting) or (not spawned and rows >= 1), started
 
 
 # ---------------------------------------------------------------- the pool starts in the background

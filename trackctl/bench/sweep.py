@@ -283,25 +283,42 @@ def whole_command(args: argparse.Namespace) -> bool:
     print(f"\nraw mj_step loop of {base}'s model, {args.raw_seconds:g} s each, between the sweeps: alone "
           f"{_median(alone):,.0f} steps/s; two at once {both:,.0f} steps/s in all (two / one per repeat: "
           f"{', '.join(f'{r:.2f}' for r in ratios)})")  # fmt: skip
-    command = med[1]["wall_s"] / med[2]["wall_s"]
-    cases = med[1]["cases_s"] / med[2]["cases_s"]
-    limit = _median(ratios)
-    share = cases / limit
-    fixed = {w: med[w]["wall_s"] - med[w]["cases_s"] for w in (1, 2)}
     print(f"{n_cases} cases; case execution = first case started to last row received (the sweep's timings)")
-    print(f"fixed cost (wall time - case execution), medians: 1 worker {fixed[1]:.2f} s, 2 workers "
-          f"{fixed[2]:.2f} s")  # fmt: skip
-    met_command, met_limit = command >= COMMAND_TARGET, share >= LIMIT_TARGET
-    print(f"whole-command speed-up 2 vs 1 workers: {command:.2f}× (target >= {COMMAND_TARGET}×: "
-          f"{'met' if met_command else 'NOT met'})")  # fmt: skip
-    print(f"case-execution speed-up 2 vs 1 workers: {cases:.2f}×")
-    print(f"host parallel limit (two raw mj_step loops / one): {limit:.2f}×")
-    print(f"case-execution speed-up / host limit: {share:.2f} (target >= {LIMIT_TARGET}: "
-          f"{'met' if met_limit else 'NOT met'})")  # fmt: skip
+    met = _verdicts(runs, ratios, range(len(ratios)), "")
+    # on a shared machine: the repeats whose raw loops ran near their best, alone and two at once
+    quiet = [i for i, (a, r) in enumerate(zip(alone, ratios, strict=True))
+             if a >= 0.85 * max(alone) and r >= 0.85 * max(ratios)]  # fmt: skip
+    if 3 <= len(quiet) < len(ratios):
+        listed = ", ".join(str(i + 1) for i in quiet)
+        print(f"\nquiet repeats only (both raw loops within 15 % of their best): {len(quiet)} of "
+              f"{len(ratios)}, repeats {listed}")  # fmt: skip
+        _verdicts(runs, ratios, quiet, "quiet ")
     said = sorted({r["stderr"] for w in runs for r in runs[w] if r["stderr"]})
     for text in said:
         print(f"(the command said: {text})")
     print()
+    return met
+
+
+def _verdicts(runs: dict[int, list[dict[str, Any]]], ratios: Sequence[float], which: Sequence[int],
+              label: str) -> bool:  # fmt: skip
+    """The medians over the repeats ``which``: fixed costs, the speed-ups, the host limit, the targets."""
+    med = {w: {k: _median([runs[w][i][k] for i in which if k in runs[w][i]]) for k in ("wall_s", "cases_s")}
+           for w in runs}  # fmt: skip
+    command = med[1]["wall_s"] / med[2]["wall_s"]
+    cases = med[1]["cases_s"] / med[2]["cases_s"]
+    limit = _median([ratios[i] for i in which])
+    share = cases / limit
+    fixed = {w: med[w]["wall_s"] - med[w]["cases_s"] for w in (1, 2)}
+    print(f"{label}fixed cost (wall time - case execution), medians: 1 worker {fixed[1]:.2f} s, 2 workers "
+          f"{fixed[2]:.2f} s")  # fmt: skip
+    met_command, met_limit = command >= COMMAND_TARGET, share >= LIMIT_TARGET
+    print(f"{label}whole-command speed-up 2 vs 1 workers: {command:.2f}× (target >= {COMMAND_TARGET}×: "
+          f"{'met' if met_command else 'NOT met'})")  # fmt: skip
+    print(f"{label}case-execution speed-up 2 vs 1 workers: {cases:.2f}×")
+    print(f"{label}host parallel limit (two raw mj_step loops / one): {limit:.2f}×")
+    print(f"{label}case-execution speed-up / host limit: {share:.2f} (target >= {LIMIT_TARGET}: "
+          f"{'met' if met_limit else 'NOT met'})")  # fmt: skip
     return met_command and met_limit
 
 

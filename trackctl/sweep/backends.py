@@ -263,9 +263,9 @@ class LocalPool:
         return max(0, default_workers() - self.workers)
 
     def want_plots(self, n_plots: int) -> None:
-        """Draw the plots in up to ``n_plots`` processes of the fork server (at most one per CPU), each
-        started when a CPU is spare: with the workers if the pool leaves a CPU free, else when a worker
-        runs out of cases (:mod:`trackctl.sweep.plotter`)."""
+        """Draw the plots in up to ``n_plots`` processes (at most one per CPU), each started when a CPU
+        is spare: the first while the driver waits for its workers (or at once if the pool leaves a CPU
+        free), more as workers run out of cases (:mod:`trackctl.sweep.plotter`)."""
         if n_plots > 0 and self._plotters is None:
             self._plotters = Plotters(self._ctx, min(n_plots, default_workers()))
 
@@ -287,14 +287,11 @@ class LocalPool:
 
         with _worker_env():  # the fork server's environment, hence every worker's (unless already up)
             forkserver.ensure_running()
-        spare = self._spare_cpus()
 
         def start() -> None:
             try:
                 for _ in range(missing):
                     self._start(job)
-                if self._plotters is not None and spare:
-                    self._plotters.start(spare)
             except BaseException as exc:  # said by the driver's thread in run()
                 self._start_error = exc
 
@@ -335,6 +332,11 @@ class LocalPool:
                 self._plotters.start(1)  # a CPU is spare from now on: matplotlib's import can use it
 
         self.prestart(job, len(cases))
+        starting = self._starter is not None and self._starter.is_alive()
+        if self._plotters is not None and not self._plotters and (starting or self._spare_cpus()):
+            # the driver now waits for its workers (or the pool leaves a CPU free): matplotlib's import
+            # can have a CPU; a fresh interpreter, the fork server being busy with the workers
+            self._plotters.start(1, spawn=True)
         self._join_starter()
         for worker in list(self._pool):
             dispatch(worker)

@@ -1,13 +1,14 @@
 """A sweep's plots drawn by processes of their own, after ``results.parquet`` is on disk.
 
 Most of what a sweep's plots cost is importing matplotlib (~0.5 s of CPU). A plotting process
-(forked from the local pool's fork server: numpy and trackctl are loaded already) imports it as
-soon as it starts, and it is started only when a CPU is spare, never taking one from a worker: at
-once when the pool has fewer workers than the machine has CPUs, else when a worker runs out of
-cases. Once every row is written (atomically, synced), the driver sends the rows to each plotting
-process, then one plot at a time to whichever is idle first, so two processes draw two plots at
-once. A plot that raises, or a process that dies, costs that plot only; the driver says so in one
-warning, and the results are already safe on disk.
+imports it as soon as it starts, and it is started only when a CPU is spare, never taking one from
+a worker: the first when the driver has validated the cases and run the pilot and waits for its
+workers (a fresh interpreter then, the fork server being busy starting them), or at once if the pool
+leaves a CPU free; more, forked from the local pool's fork server (numpy and trackctl loaded
+already), each time a worker runs out of cases. Once every row is written (atomically, synced), the
+driver sends the rows to each plotting process, then one plot at a time to whichever is idle first,
+so two processes draw two plots at once. A plot that raises, or a process that dies, costs that plot
+only; the driver says so in one warning, and the results are already safe on disk.
 """
 
 from __future__ import annotations
@@ -121,11 +122,16 @@ class Plotters:
     def __len__(self) -> int:
         return len(self._procs)
 
-    def start(self, count: int = 1) -> None:
-        """Start up to ``count`` more processes (never more than :attr:`limit` in all)."""
+    def start(self, count: int = 1, *, spawn: bool = False) -> None:
+        """Start up to ``count`` more processes (never more than :attr:`limit` in all): forked from the
+        context's fork server, or with ``spawn`` a fresh interpreter (which does not wait for the fork
+        server to be ready, and imports numpy besides matplotlib: ~0.1 s more)."""
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn") if spawn else self._ctx
         for _ in range(min(count, self.limit - len(self._procs))):
-            parent, child = self._ctx.Pipe(duplex=True)
-            process = self._ctx.Process(target=plotter_main, args=(child,), daemon=True, name="trackctl-plot")
+            parent, child = ctx.Pipe(duplex=True)
+            process = ctx.Process(target=plotter_main, args=(child,), daemon=True, name="trackctl-plot")
             process.start()
             child.close()
             self._procs.append(_Plotter(process, parent, time.perf_counter()))
