@@ -9,16 +9,20 @@ each. The fork server is a fresh single-threaded process that imports numpy, MuJ
 trackctl once (:data:`FORKSERVER_PRELOAD`), and every worker is a fork of it: no import
 cost per worker, and none of the driver's threads or locks (never a plain ``fork`` of the
 driver, whose MuJoCo, rerun or BLAS threads may hold locks). The server lives as long as the
-driver process, so later sweeps in one process start their workers in milliseconds. The driver sends a
+driver process, so later sweeps in one process start their workers in milliseconds. The driver never
+waits for it to start: :meth:`LocalPool.prestart` launches it and a background thread asks it for the
+workers while the driver validates the cases and runs the pilot. The driver sends a
 chunk to an idle worker and receives one message per finished case, so rows arrive as they
-finish. A worker that dies (a crash in native code) costs only the case it was running
-(status ``failed``, "worker process died"); the rest of its chunk is re-queued and a new
+finish. The pool also starts the sweep's plotting processes when a CPU is idle
+(:mod:`trackctl.sweep.plotter`). A worker that dies (a crash in native code) costs only the case it
+was running (status ``failed``, "worker process died"); the rest of its chunk is re-queued and a new
 worker started. Workers ignore SIGINT: Ctrl-C reaches the driver only, which stops them.
 
 ``RayBackend``: each chunk is one Ray task (``num_cpus=1``). Ray's fixed cost per task
 (~5 ms) is why chunks carry ~0.5 s of estimated work. With no address and no
 ``RAY_ADDRESS``, a private local Ray is started for the sweep (``num_cpus=workers``,
-dashboard and usage stats off, every server on 127.0.0.1) and stopped after it.
+dashboard and usage stats off, every server on 127.0.0.1) and stopped after it; with an address,
+``ray.init(address=...)`` connects to that cluster and never starts one.
 """
 
 from __future__ import annotations
