@@ -289,6 +289,8 @@ def _freeze_ticks(axes: Sequence[Axes], t_limits: tuple[float, float]) -> None:
     layout pass; and the rows above the bottom one, whose t ticks have no labels, draw their t grid as one
     collection of lines instead of ticks.
     """
+    if not axes:
+        return
     bottom = [ax for ax in axes if ax.get_subplotspec().is_last_row()]  # type: ignore[union-attr]
     reference = bottom[0] if bottom else axes[0]
     reference.set_xlim(t_limits)
