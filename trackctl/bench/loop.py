@@ -508,6 +508,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", type=Path, metavar="FILE", help="also write every sample as JSON")
     parser.add_argument("--quiet", action="store_true", help="no per-repeat progress lines")
+    parser.add_argument(
+        "--end-to-end",
+        action="store_true",
+        help="instead: trackctl run against a hand-written script (trackctl.bench.endtoend)",
+    )
 
 
 def settings(args: argparse.Namespace) -> tuple[int, int]:

@@ -69,7 +69,6 @@ def _bench_options(parser: argparse.ArgumentParser) -> None:
     from trackctl.bench.loop import add_arguments
 
     add_arguments(parser)
-    parser.add_argument("--end-to-end", action="store_true", help="trackctl run against a script by hand")
 
 
 def build_parser() -> argparse.ArgumentParser:
