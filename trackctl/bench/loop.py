@@ -13,7 +13,13 @@ and, to split (b), the loop with logging off and with logging but no rerun file.
 medians over the repeats with the interquartile range, the ratio b/a (per repeat, then
 the median), the real-time factor of (b), and what logging and the rerun file add on top
 of the bare loop. Once per robot, raw stepping with link-to-link contacts on and off.
-``--json FILE`` writes every sample. Times are wall-clock (``time.perf_counter``).
+``--json FILE`` writes every sample. Times are wall-clock (``time.perf_counter``); the bare
+loop is measured right after (a), so that the two of a pair see the same load.
+
+On a shared machine the wall clock also counts the time other processes hold the CPU. So (a)
+and the bare loop are also timed in CPU time of this thread (``time.thread_time``: neither of
+them starts a thread): ``bare/a CPU`` is the ratio without the time slices lost to other
+processes (it still counts what they do to the caches and a shared core).
 """
 
 from __future__ import annotations
@@ -129,6 +135,8 @@ class Samples:
     loop: list[float] = field(default_factory=list)  # (b): logging on, rerun file written
     bare: list[float] = field(default_factory=list)  # the loop with logging off
     logged: list[float] = field(default_factory=list)  # logging on, no rerun file
+    raw_cpu: list[float] = field(default_factory=list)  # (a) in CPU time of this thread
+    bare_cpu: list[float] = field(default_factory=list)  # the bare loop in CPU time of this thread
     diverged: bool = False
 
     def ratios(self) -> list[float]:
@@ -138,6 +146,10 @@ class Samples:
     def bare_ratios(self) -> list[float]:
         """The loop with logging off over (a), per repeat."""
         return [b / a for a, b in zip(self.raw, self.bare, strict=True)]
+
+    def bare_cpu_ratios(self) -> list[float]:
+        """The same in CPU time of this thread, per repeat."""
+        return [b / a for a, b in zip(self.raw_cpu, self.bare_cpu, strict=True)]
 
 
 def summary(values: Sequence[float]) -> dict[str, float]:
@@ -166,6 +178,7 @@ class Bench:
         self.steps = self.sim.n_ticks * self.sim.substeps
         self.path = out_dir / f"{scenario.name}.rrd"
         self.hold = self._hold_ctrl()
+        self.cpu = 0.0  # [s per physics step] CPU time of this thread in the last raw() or loop()
 
     def _hold_ctrl(self) -> np.ndarray:
         """The constant ``ctrl`` of the raw run: an engine law's first row, or the command that holds
@@ -194,17 +207,19 @@ class Bench:
         d.ctrl[:] = self.hold
         step = mujoco.mj_step
         n = self.steps
-        start = time.perf_counter()
+        cpu, start = time.thread_time(), time.perf_counter()
         for _ in range(n):
             step(m, d)
-        return (time.perf_counter() - start) / n
+        wall = (time.perf_counter() - start) / n
+        self.cpu = (time.thread_time() - cpu) / n
+        return wall
 
     def loop(self, *, log: bool = True, rerun: bool = True) -> tuple[float, bool]:
         """Seconds per physics step of the loop (and the columns, rerun file), and whether it diverged."""
         from trackctl.output.recording import write_recording
 
         sim, robot = self.sim, self.robot
-        start = time.perf_counter()
+        cpu, start = time.thread_time(), time.perf_counter()
         outcome = sim.run(log=log)
         if log:
             columns = timeseries_columns(outcome.log, robot.joint_names)
@@ -217,13 +232,15 @@ class Bench:
                     if outcome.log.body_xpos is not None and outcome.log.body_xquat is not None
                     else None,
                 )  # fmt: skip
+        self.cpu = (time.thread_time() - cpu) / self.steps  # this thread only (rerun encodes on its own)
         return (time.perf_counter() - start) / self.steps, outcome.diverged
 
 
 def measure(
     benches: Sequence[Bench], repeats: int, report: Callable[[str], None] | None = None
 ) -> list[Samples]:
-    """``repeats`` rounds over every case: raw, loop (b), bare loop, loop without rerun."""
+    """``repeats`` rounds over every case: raw, bare loop (right after raw: the pair sees the same load),
+    loop (b), loop without rerun."""
     samples = [Samples() for _ in benches]
     for bench in benches:  # warm-up: first-call costs (imports, rerun start-up) out of the samples
         bench.raw()
@@ -232,12 +249,14 @@ def measure(
         for bench, s in zip(benches, samples, strict=True):
             gc.collect()
             s.raw.append(bench.raw())
+            s.raw_cpu.append(bench.cpu)
+            gc.collect()
+            s.bare.append(bench.loop(log=False)[0])
+            s.bare_cpu.append(bench.cpu)
             gc.collect()
             b, diverged = bench.loop()
             s.loop.append(b)
             s.diverged |= diverged
-            gc.collect()
-            s.bare.append(bench.loop(log=False)[0])
             gc.collect()
             s.logged.append(bench.loop(rerun=False)[0])
             if report is not None:
@@ -382,12 +401,13 @@ def results(benches: Sequence[Bench], samples: Sequence[Samples]) -> list[dict[s
             "steps": bench.steps, "nu": int(bench.robot.model.nu), "diverged": s.diverged,
             "raw_s": summary(s.raw), "loop_s": summary(s.loop), "bare_s": summary(s.bare),
             "logged_s": summary(s.logged), "ratio": summary(s.ratios()),
-            "bare_ratio": summary(s.bare_ratios()),
+            "bare_ratio": summary(s.bare_ratios()), "bare_cpu_ratio": summary(s.bare_cpu_ratios()),
             "real_time_factor": summary([TIMESTEP / v for v in s.loop]),
             "logging_share": summary([lg / b - 1.0 for lg, b in zip(s.logged, bare, strict=True)]),
             "rerun_share": summary([(lp - lg) / b for lp, lg, b in zip(s.loop, s.logged, bare, strict=True)]),
             "logging_and_rerun_share": summary([lp / b - 1.0 for lp, b in zip(s.loop, bare, strict=True)]),
-            "samples": {"raw_s": s.raw, "loop_s": s.loop, "bare_s": s.bare, "logged_s": s.logged},
+            "samples": {"raw_s": s.raw, "loop_s": s.loop, "bare_s": s.bare, "logged_s": s.logged,
+                        "raw_cpu_s": s.raw_cpu, "bare_cpu_s": s.bare_cpu},
         })  # fmt: skip
     return out
 
@@ -427,11 +447,12 @@ def noise_note(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 def table(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The results as a Markdown table: medians (interquartile range), the ratio's noise, the shares
-    added by logging and by the rerun file (median ± half the interquartile range)."""
+    """The results as a Markdown table: medians (interquartile range), the ratio's noise, the bare loop
+    over (a) on the wall clock and in CPU time of this thread, the shares added by logging and by the
+    rerun file (median ± half the interquartile range)."""
     head = [
         "robot", "controller", "raw step [µs]", "loop step [µs]", "ratio b/a", "noise", "real-time ×",
-        "bare loop [µs]", "bare/a", "+ logging", "+ rerun file",
+        "bare loop [µs]", "bare/a", "bare/a CPU", "+ logging", "+ rerun file",
     ]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
@@ -443,7 +464,7 @@ def table(rows: Sequence[Mapping[str, Any]]) -> str:
                 f"{ratio['median']:.2f} ({ratio['q1']:.2f}–{ratio['q3']:.2f})",
                 "n/a" if (n := _row_noise(r)) is None else f"±{100 * n:.1f} %",
                 f"{r['real_time_factor']['median']:.0f}", _fmt(r["bare_s"]),
-                f"{r['bare_ratio']['median']:.2f}",
+                f"{r['bare_ratio']['median']:.2f}", f"{r['bare_cpu_ratio']['median']:.2f}",
                 overhead(r["logging_share"]), overhead(r["rerun_share"]),
             ]) + " |"
         )  # fmt: skip
