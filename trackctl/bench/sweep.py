@@ -97,6 +97,33 @@ def _cpu_seconds() -> tuple[float, float]:
     ) / hz, t.user + t.system + t.children_user + t.children_system
 
 
+def _others() -> dict[int, float]:
+    """CPU seconds so far of every process on the machine that is neither this one nor a descendant of
+    it (``/proc/<pid>/stat``): what else runs here, for :func:`_other_cpu`."""
+    hz = os.sysconf("SC_CLK_TCK")
+    stats: dict[int, tuple[int, float]] = {}  # pid -> (parent, CPU seconds)
+    for entry in Path("/proc").iterdir() if Path("/proc/self/stat").exists() else ():
+        if not entry.name.isdigit():
+            continue
+        try:
+            text = (entry / "stat").read_text(encoding="utf-8")
+        except OSError:
+            continue
+        fields = text.rsplit(")", 1)[-1].split()  # after "pid (name)": state ppid ... utime stime
+        stats[int(entry.name)] = (int(fields[1]), (int(fields[11]) + int(fields[12])) / hz)
+    mine = {os.getpid()}
+    grew = True
+    while grew:  # descendants, by parent
+        found = {pid for pid, (parent, _cpu) in stats.items() if parent in mine} - mine
+        grew, mine = bool(found), mine | found
+    return {pid: cpu for pid, (_parent, cpu) in stats.items() if pid not in mine}
+
+
+def _other_cpu(before: dict[int, float], after: dict[int, float]) -> float:
+    """CPU seconds used between two :func:`_others` by the other processes alive at both."""
+    return sum(max(0.0, after[pid] - before[pid]) for pid in before.keys() & after.keys())
+
+
 def _stop_fork_server() -> None:
     """Stop this process's multiprocessing fork server, if one runs (the next pool starts it anew)."""
     from multiprocessing import forkserver
@@ -164,13 +191,16 @@ def run_command(sweep: str, workers: int, out: Path) -> dict[str, Any]:
     timings = out.with_suffix(".json")
     argv = [sys.executable, "-c", _CLI_CHILD, str(timings), "sweep", sweep, "--workers", str(workers),
             "--quiet", "--out", str(out)]  # fmt: skip
+    others = _others()
     start = time.perf_counter()
     proc = subprocess.run(argv, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - start
+    other = _other_cpu(others, _others())
     if proc.returncode != 0:
         raise RuntimeError(f"trackctl sweep {sweep} --workers {workers} failed:\n{proc.stderr}")
     found: dict[str, Any] = json.loads(timings.read_text(encoding="utf-8"))
     found["wall_s"] = wall
+    found["other_cpu_s"] = other  # what other processes used meanwhile: > ~10 % of the wall time, disturbed
     found["stderr"] = proc.stderr.strip()
     return found
 
@@ -250,6 +280,7 @@ def whole_command(args: argparse.Namespace) -> bool:
     runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
     alone: list[float] = []
     pairs: list[list[float]] = []
+    raw_other: list[float] = []
     print(f"## The whole command: trackctl sweep {args.sweep} --quiet --workers 1 | 2, "
           f"{args.command_repeats} runs each, interleaved\n")  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="trackctl-bench-") as tmp:
@@ -259,25 +290,32 @@ def whole_command(args: argparse.Namespace) -> bool:
             for workers in order:
                 out = Path(tmp) / f"{repeat}-{workers}"
                 runs[workers].append(run_command(args.sweep, workers, out))
-                print(f"  repeat {repeat + 1}: --workers {workers}  {runs[workers][-1]['wall_s']:6.2f} s",
-                      file=sys.stderr)  # fmt: skip
+                last = runs[workers][-1]
+                print(f"  repeat {repeat + 1}: --workers {workers}  {last['wall_s']:6.2f} s  (other CPU "
+                      f"{last['other_cpu_s']:.2f} s)", file=sys.stderr)  # fmt: skip
+            others = _others()
             alone.append(raw_loops(1, args.raw_seconds, args.sweep)[0])
             pairs.append(raw_loops(2, args.raw_seconds, args.sweep))
+            raw_other.append(_other_cpu(others, _others()))
             print(f"  repeat {repeat + 1}: raw mj_step  alone {alone[-1]:,.0f}/s, two at once "
-                  f"{sum(pairs[-1]):,.0f}/s", file=sys.stderr)  # fmt: skip
+                  f"{sum(pairs[-1]):,.0f}/s  (other CPU {raw_other[-1]:.2f} s)", file=sys.stderr)  # fmt: skip
     phases = ("wall_s", "cases_s", "validate_s", "pilot_s", "wait_s", "results_s", "plots_s", "total_s")
     med = {w: {k: _median([r[k] for r in runs[w] if k in r]) for k in phases} for w in runs}
     n_cases = runs[1][0]["n_cases"]
     print("| configuration | median wall time [s] | all runs [s] | case execution [s] | validate [s] | "
-          "pilot [s] | wait for pool [s] | results [s] | plots [s] | outside run_sweep [s] |")  # fmt: skip
-    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|")
+          "pilot [s] | wait for pool [s] | results [s] | plots [s] | outside run_sweep [s] | "
+          "other CPU [s] |")  # fmt: skip
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|")
     for w in (1, 2):
         m = med[w]
         every = ", ".join(f"{r['wall_s']:.2f}" for r in runs[w])
         outside = _median([r["wall_s"] - r["total_s"] for r in runs[w]])
         keys = ("cases_s", "validate_s", "pilot_s", "wait_s", "results_s", "plots_s")
         cells = [f"{m[k]:.3f}" for k in keys]
-        print(f"| --workers {w} | {m['wall_s']:.2f} | {every} | {' | '.join(cells)} | {outside:.2f} |")
+        other = ", ".join(f"{r['other_cpu_s']:.1f}" for r in runs[w])
+        print(
+            f"| --workers {w} | {m['wall_s']:.2f} | {every} | {' | '.join(cells)} | {outside:.2f} | {other} |"
+        )
     ratios = [sum(p) / a for p, a in zip(pairs, alone, strict=True)]
     both = _median([sum(p) for p in pairs])
     print(f"\nraw mj_step loop of {base}'s model, {args.raw_seconds:g} s each, between the sweeps: alone "
@@ -285,14 +323,20 @@ def whole_command(args: argparse.Namespace) -> bool:
           f"{', '.join(f'{r:.2f}' for r in ratios)})")  # fmt: skip
     print(f"{n_cases} cases; case execution = first case started to last row received (the sweep's timings)")
     met = _verdicts(runs, ratios, range(len(ratios)), "")
-    # on a shared machine: the repeats whose raw loops ran near their best, alone and two at once
-    quiet = [i for i, (a, r) in enumerate(zip(alone, ratios, strict=True))
-             if a >= 0.85 * max(alone) and r >= 0.85 * max(ratios)]  # fmt: skip
+    # on a shared machine: the repeats in which nothing else took more than 10 % of one CPU
+    quiet = [i for i in range(len(ratios))
+             if all(runs[w][i]["other_cpu_s"] <= 0.1 * runs[w][i]["wall_s"] for w in runs)
+             and raw_other[i] <= 0.1 * 4 * args.raw_seconds]  # fmt: skip
+    print("other CPU = CPU time other processes on the machine used during each run (shared machine)")
     if 3 <= len(quiet) < len(ratios):
         listed = ", ".join(str(i + 1) for i in quiet)
-        print(f"\nquiet repeats only (both raw loops within 15 % of their best): {len(quiet)} of "
-              f"{len(ratios)}, repeats {listed}")  # fmt: skip
+        print(f"\nquiet repeats only (other processes used < 10 % of one CPU during both commands and the "
+              f"raw loops): {len(quiet)} of {len(ratios)}, repeats {listed}")  # fmt: skip
         _verdicts(runs, ratios, quiet, "quiet ")
+    elif len(quiet) < 3:
+        print(
+            f"\nonly {len(quiet)} quiet repeat(s) (other processes < 10 % of one CPU): the machine was busy"
+        )
     said = sorted({r["stderr"] for w in runs for r in runs[w] if r["stderr"]})
     for text in said:
         print(f"(the command said: {text})")
