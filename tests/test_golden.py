@@ -89,10 +89,17 @@ def test_no_stale_golden_files():
     assert golden.stale_entries() == [], "remove them, or run `trackctl golden --update`"
 
 
-def test_suite_fits_its_time_budget():
-    """Each run is well under the per-run budget that keeps the suite under ~3 minutes on 2 cores."""
-    slow = {n: round(m.wall_time_s, 1) for n, m in _RUNS.items() if m.wall_time_s > golden.SLOW_RUN_S}
-    assert not slow, f"shorten these in tests/golden/durations.yaml: {slow}"
+#: Physics steps a golden run may take (~4 s of wall time on 2 cores here): the work, not its wall time,
+#: which a loaded machine stretches several times over.
+STEP_BUDGET = 600_000
+
+
+def test_suite_fits_its_step_budget():
+    """Each run is within the per-run budget that keeps the suite under ~3 minutes on 2 cores."""
+    heavy = {
+        n: m.raw_metrics["sim_steps"] for n, m in _RUNS.items() if m.raw_metrics["sim_steps"] > STEP_BUDGET
+    }
+    assert not heavy, f"shorten these in tests/golden/durations.yaml (physics steps): {heavy}"
 
 
 # ---------------------------------------------------------------- the comparison itself
