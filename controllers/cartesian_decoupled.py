@@ -137,11 +137,13 @@ class CartesianDecoupled(Controller):
         self._tmp_n = np.zeros(n)
         self._v = np.ones(rows) / math.sqrt(rows)  # tracked eigenvector of σ_min
         self._w = np.zeros(rows)
-        self._reset()
+        self.reset()
 
-    def _reset(self) -> None:
+    def reset(self) -> None:
         """Per-run state: the tracked eigenvector and the counters."""
         self._v[:] = 1.0 / math.sqrt(self.rows)
+        self._w[:] = 0.0
+        self._iterate = [self._v, self._w]  # inverse iteration: the latest estimate first
         self.sigma_min_estimate = math.inf  # last tracked σ_min (upper estimate)
         self._damped: tuple[np.ndarray, np.ndarray] | None = None  # (V, σ/(σ² + μ²)) when engaged
         self.ticks = 0
@@ -200,7 +202,6 @@ class CartesianDecoupled(Controller):
         site = self.plant.ee_site
         body = int(m.site_bodyid[site])
         q, dq = run.q, run.dq
-        self._reset()
         redundant = self.redundant
         # offsets into u (and the columns of B)
         o_bias, o_e = 2 * rows, 2 * rows + n
@@ -248,7 +249,7 @@ class CartesianDecoupled(Controller):
         orientation = self.params.orientation
         local = np.zeros(3)
         acc, jminv, chol, bias = self._acc, self._jminv, self._chol, d.qfrc_bias
-        iterate = [self._v, self._w]  # inverse iteration: the latest estimate first
+        iterate = self._iterate  # per run: it goes on from block to block
         commands = self.plant.commands
         torque_only = not commands.any_voltage
         tau = run.command if torque_only else self._tau  # torque drives: τ is the command

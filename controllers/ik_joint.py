@@ -76,6 +76,12 @@ class IKJoint(Controller):
     def edit_spec(self, spec: mujoco.MjSpec) -> bool:
         return self.inner.edit_spec(spec)
 
+    def runs_in_engine(self) -> bool:
+        return self.inner.runs_in_engine()
+
+    def reset(self) -> None:
+        self.inner.reset()
+
     def start(self, run: Run) -> Law:
         """The inner controller's law (the converted reference is the loop's joint reference)."""
         return self.inner.start(run)

@@ -208,6 +208,9 @@ class PD(Controller):
         self.onboard.edit_spec(spec)
         return True
 
+    def runs_in_engine(self) -> bool:
+        return self.onboard is not None
+
     def feedback(self, run: Run) -> tuple[np.ndarray, np.ndarray]:
         """The law as u_i = F[i] − W z for the run: W (n, len z), F (ticks, n) (module docstring)."""
         scale = self.plant.commands.pd_scale

@@ -119,6 +119,9 @@ class PDGravity(Controller):
             changed = True
         return changed
 
+    def runs_in_engine(self) -> bool:
+        return self.pd.runs_in_engine()
+
     def start(self, run: Run) -> Law:
         """The PD law plus τ_com: from the engine, precomputed (desired state) or from the tick's terms."""
         if self.params.gravity == "engine":

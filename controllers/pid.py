@@ -70,7 +70,17 @@ class PID(Controller):
                     "the on-board integrator has no anti-windup of this kind: needs anti_windup: none",
                 )
             self.onboard = OnboardPD(plant, self.kp, self.kv, params.derivative, ki=self.ki)
-        self.integral = np.zeros(plant.n_joints)  # I [V or N·m], reset at every start
+        self._integral = IntegralTerm(
+            self.ki * plant.commands.pd_scale, params.anti_windup, self.tracking_time, saturation_band(plant),
+            float(plant.control_period),
+        )  # fmt: skip
+        self.integral = self._integral.value  # I [V or N·m] per joint, reset at every run
+
+    def runs_in_engine(self) -> bool:
+        return self.onboard is not None
+
+    def reset(self) -> None:
+        self._integral.reset()
 
     def edit_spec(self, spec: mujoco.MjSpec) -> bool:
         if self.onboard is None:
@@ -86,10 +96,7 @@ class PID(Controller):
         scale = self.plant.commands.pd_scale
         kp, kv = self.kp, self.kv
         error_rate = self.params.derivative == "error"
-        band = saturation_band(self.plant)
-        integral = IntegralTerm(self.ki * scale, self.params.anti_windup, self.tracking_time, band,
-                                float(self.plant.control_period))  # fmt: skip
-        self.integral = integral.value
+        integral = self._integral
         e, de, u = np.zeros(nj), np.zeros(nj), np.zeros(nj)
         q, dq, out = run.q, run.dq, run.command
         rq, rdq = run.reference.q, run.reference.dq

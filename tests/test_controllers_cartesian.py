@@ -56,9 +56,9 @@ def at_state(scenario_raw: dict, q: np.ndarray, dq: np.ndarray):
     """The controller's law, as the loop calls it, on the plant's data at (q, q̇) after mj_step1, with the
     reference of t = 0 moving at Ẋ_d = DX, Ẍ_d = DDX: (robot, data, controller, command, reference)."""
     sim = build_simulation(load_scenario(scenario_raw))
-    ref, n = sim.reference, len(q)
+    ref, n = sim.reference.table(0), len(q)
     assert ref.x is not None and ref.quat is not None
-    sim.reference = ReferenceTable(
+    table = ReferenceTable(
         ref.times[:1],
         ref.q[:1],
         np.zeros((1, n)),
@@ -69,12 +69,12 @@ def at_state(scenario_raw: dict, q: np.ndarray, dq: np.ndarray):
         DDX[None],
     )
     sim.reset()
-    bound = sim.bind()
+    bound = sim.bind(table)
     robot, data = sim.robot, sim.data
     data.qpos[robot.qpos_adr] = q
     data.qvel[robot.dof_adr] = dq
     mujoco.mj_step1(robot.model, data)
-    return robot, data, sim.controller, bound.command(0), sim.reference
+    return robot, data, sim.controller, bound.command(0), table
 
 
 def task_error(robot, data, ref, jac: np.ndarray, dq: np.ndarray, rows: int = 6):

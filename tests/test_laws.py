@@ -61,7 +61,7 @@ def drive_command(sim: Simulation, tau: np.ndarray, dq: np.ndarray) -> np.ndarra
 
 def dense(sim: Simulation, controller: dict, i: int, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """The controller's command at tick ``i`` and state (q, q̇), from the chapter's formula."""
-    m, ref, drives = sim.model, sim.reference, sim.robot.drives
+    m, ref, drives = sim.model, sim.reference.table(0), sim.robot.drives
     resolved = sim.controller.describe()
     kp, kv = np.asarray(resolved["kp"]), np.asarray(resolved["kv"])
     e, qd, dqd = ref.q[i] - q, ref.q[i], ref.dq[i]
@@ -93,8 +93,8 @@ def check_ticks(
     bound = sim.bind()
     nj = len(robot.joint_names)
     for i in ticks:
-        q = sim.reference.q[i] + rng.normal(0.0, 0.05, nj)
-        dq = sim.reference.dq[i] + rng.normal(0.0, 0.3, nj)
+        q = sim.reference.table(0).q[i] + rng.normal(0.0, 0.05, nj)
+        dq = sim.reference.table(0).dq[i] + rng.normal(0.0, 0.3, nj)
         d.qpos[robot.qpos_adr], d.qvel[robot.dof_adr] = q, dq
         mujoco.mj_step1(m, d)
         got = bound.command(i)
@@ -168,10 +168,10 @@ def test_gravity_law_follows_a_payload_picked_up_during_the_run():
     for i, t in ((10, 0.01), (150, 0.075)):
         d.time = t
         payload.apply(t, d)  # lands at 0.05 s: body_mass and the subtree masses change
-        d.qpos[robot.qpos_adr] = sim.reference.q[i]
+        d.qpos[robot.qpos_adr] = sim.reference.table(0).q[i]
         d.qvel[robot.dof_adr] = 0.0
         mujoco.mj_step1(m, d)
-        q = sim.reference.q[i]
+        q = sim.reference.table(0).q[i]
         want = dense(sim, raw["controller"], i, q, 0.0 * q)
         np.testing.assert_allclose(bound.command(i), want, rtol=1e-10, atol=1e-12)
     assert 3.0 in m.body_mass
@@ -207,7 +207,7 @@ def test_engine_pd_law_is_a_ctrl_table_of_setpoints():
     law = sim.bind().law
     assert isinstance(law, EngineTable) and law.ctrl.shape == (sim.n_ticks, sim.model.nu)
     gear = np.array([dr.gear for dr in sim.robot.drives])
-    np.testing.assert_allclose(law.ctrl[:, 0::2], sim.reference.q * gear)  # θ* = gear·q_d
+    np.testing.assert_allclose(law.ctrl[:, 0::2], sim.reference.table(0).q * gear)  # θ* = gear·q_d
     # the gains are in the compiled model from the spec edit: nothing writes the model afterwards
     assert np.all(sim.model.actuator_gainprm[:, 4] > 0)
 

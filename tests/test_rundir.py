@@ -123,8 +123,8 @@ def test_an_interrupted_loop_keeps_what_was_logged(tmp_path):
 
 def test_sigterm_ends_a_run_promptly_with_one_line(tmp_path):
     out = tmp_path / "r"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "trackctl", "run", "single_joint_step", "--set", "sim.duration=60",
+    proc = subprocess.Popen(  # ~15 s: still running a second after its lock
+        [sys.executable, "-m", "trackctl", "run", "single_joint_step", "--set", "sim.duration=600",
          "--out", str(out), "--no-rerun", "--quiet"],
         stderr=subprocess.PIPE, text=True,
     )  # fmt: skip

@@ -198,8 +198,10 @@ def test_logged_drive_signals_follow_the_motor_equation():
 
 def test_reference_tables_are_read_only():
     sim = build_simulation(load_scenario(joint_rig({"type": "pd", "wn": 30.0})))
-    with pytest.raises(ValueError):
-        sim.reference.q[0, 0] = 1.0
+    table = sim.reference.table(0)
+    for array in (table.q, table.dq, table.ddq):
+        with pytest.raises(ValueError):
+            array[0, 0] = 1.0
 
 
 def test_a_second_run_of_the_same_simulation_repeats_the_first():
@@ -230,13 +232,13 @@ def test_binding_command_sees_what_the_loop_sees_with_sensors():
     sim.reset()
     bound = sim.bind()
     m, d, robot = sim.model, sim.data, sim.robot
-    q = sim.reference.q[10] + 0.037
+    q = sim.reference.table(0).q[10] + 0.037
     d.qpos[robot.qpos_adr], d.qvel[robot.dof_adr] = q, 0.2
     mujoco.mj_step1(m, d)
     step = 2 * np.pi / 64
     seen = np.round(q / step) * step
     gear = np.array([dr.gear for dr in robot.drives])
-    expected = gear * (30.0 * (sim.reference.q[10] - seen) - 2.0 * 0.2)
+    expected = gear * (30.0 * (sim.reference.table(0).q[10] - seen) - 2.0 * 0.2)
     np.testing.assert_allclose(bound.command(10), expected, rtol=1e-12)
     assert np.max(np.abs(seen - q)) > 1e-3  # the encoder really changes what the law sees
 
@@ -253,11 +255,12 @@ def test_the_task_reference_is_computed_only_for_a_law_that_reads_it():
         "output": {"rerun": False},
     }  # fmt: skip
     joint = build_simulation(load_scenario({**base, "controller": {"type": "pd", "wn": 20}}))
-    assert joint.task is None and not joint.reference.has_task
+    assert not joint.reference.has_task and joint.reference.table(0).x is None
     task_cfg = {"type": "cartesian_decoupled", "kp": 100.0, "kv": 20.0}
     task = build_simulation(load_scenario({**base, "controller": task_cfg}))
-    assert task.task is not None and task.reference.has_task
+    assert task.reference.has_task
+    task_x, task_quat = task.reference.table(0).x, task.reference.table(0).quat
     log = joint.run().log
-    np.testing.assert_allclose(log.ee_des, task.task.x[: log.rows], rtol=0, atol=1e-12)
-    dots = np.abs(np.sum(log.ee_quat_des * task.task.quat[: log.rows], axis=1))
+    np.testing.assert_allclose(log.ee_des, task_x[: log.rows], rtol=0, atol=1e-12)
+    dots = np.abs(np.sum(log.ee_quat_des * task_quat[: log.rows], axis=1))
     np.testing.assert_allclose(dots, 1.0, rtol=0, atol=1e-12)

@@ -267,13 +267,15 @@ def test_resume_skips_finished_cases(tmp_path, monkeypatch):
         run_sweep(narrower, out_dir=tmp_path, backend="serial", resume=True)
 
 
-def long_sweep(tmp_path, cases: int, **popen: Any) -> tuple[Any, Any, subprocess.Popen[str]]:
-    """A sweep of ``cases`` one-second runs started as ``trackctl sweep`` on one worker: (its file, its
-    output directory, the process)."""
+def long_sweep(
+    tmp_path, cases: int, duration: float = 1.0, **popen: Any
+) -> tuple[Any, Any, subprocess.Popen[str]]:
+    """A sweep of ``cases`` runs of ``duration`` s started as ``trackctl sweep`` on one worker: (its
+    file, its output directory, the process)."""
     sweep_file = tmp_path / "long.yaml"
     spec = {
         "base": BASE,
-        "overrides": {"sim.duration": 1.0},
+        "overrides": {"sim.duration": duration},
         "grid": {"controller.kp": [float(k) for k in range(1, cases + 1)]},
     }
     sweep_file.write_text(yaml.safe_dump(spec))
@@ -286,11 +288,14 @@ def long_sweep(tmp_path, cases: int, **popen: Any) -> tuple[Any, Any, subprocess
 
 
 def test_ctrl_c_keeps_finished_rows_and_resume_completes(tmp_path):
-    sweep_file, out, proc = long_sweep(tmp_path, 60, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # ~60 ms a case: seconds of cases still to run when the first rows are in the journal
+    sweep_file, out, proc = long_sweep(tmp_path, 60, 3.0, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    journal = out / "results.rows.jsonl"
     deadline = time.monotonic() + 60
-    while not (out / "results.parquet").exists() and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    time.sleep(0.3)
+    while time.monotonic() < deadline and proc.poll() is None:
+        if journal.exists() and len(journal.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

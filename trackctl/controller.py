@@ -17,10 +17,16 @@ Lifecycle of one run, in order:
    read-only and no live array exists yet.
 3. **spec edit**, :meth:`~Controller.edit_spec`: engine-side setup (the dcmotor's on-board PD, MuJoCo's
    gravity compensation) on the plant's spec before the final compile.
-4. **start**, :meth:`~Controller.reset` then :meth:`~Controller.start` ``(run)``: once per run, reset
-   per-run state, bind the run's arrays and return the law: a function ``law(i)`` for control tick
-   ``i``, or an :class:`EngineTable` for a law that runs inside MuJoCo.
-5. **update**, ``law(i)``: every control tick.
+4. **start**, :meth:`~Controller.reset` once per run (per-run state: an integral, counters), then
+   :meth:`~Controller.start` ``(run)`` for every block of ticks: bind the block's arrays and return
+   the law on them, a function ``law(j)`` for the block's row j (control tick
+   ``run.reference.first + j``), or an :class:`EngineTable` for a law that runs inside MuJoCo
+   (:meth:`~Controller.runs_in_engine`). A block has at most
+   :data:`~trackctl.sim.log.BLOCK_TICKS` ticks, so that what a law derives from its reference (its
+   F[i] rows, a table of commands) stays the same size however long the run; a run with hooks and a
+   law inside the engine get the whole run as one block. State that lives across blocks belongs to
+   the controller, reset in ``reset``, never made in ``start``.
+5. **update**, ``law(j)``: every control tick.
 6. **after the run**: :meth:`~Controller.metrics` (extra entries of ``metrics.json``) and
    :meth:`~Controller.describe` (the resolved parameters, ``scenario.resolved.yaml``).
 
@@ -93,11 +99,12 @@ class Plant:
 
 @dataclass(frozen=True)
 class ReferenceTable:
-    """The whole reference on the control grid, one row per tick (read-only arrays).
+    """The reference on a block of consecutive control ticks, one row per tick (read-only arrays).
 
-    Joint part (n = controlled joints): ``q`` [rad], ``dq`` [rad/s], ``ddq`` [rad/s²] of shape
-    (rows, n). Task part of the ``ee`` site (None without one): ``x`` (rows, 3) [m], ``quat``
-    (rows, 4) [w, x, y, z], ``dx``, ``ddx`` (rows, 6) [m/s, rad/s; m/s², rad/s²].
+    Row j is tick ``first + j`` (time ``times[j]``). Joint part (n = controlled joints): ``q`` [rad],
+    ``dq`` [rad/s], ``ddq`` [rad/s²] of shape (rows, n). Task part of the ``ee`` site (None without
+    one, or when the controller does not read it): ``x`` (rows, 3) [m], ``quat`` (rows, 4)
+    [w, x, y, z], ``dx``, ``ddx`` (rows, 6) [m/s, rad/s; m/s², rad/s²].
     """
 
     times: np.ndarray  # (rows,) tick times [s]
@@ -108,10 +115,11 @@ class ReferenceTable:
     quat: np.ndarray | None = None
     dx: np.ndarray | None = None
     ddx: np.ndarray | None = None
+    first: int = 0  # the tick of row 0
 
     @property
     def rows(self) -> int:
-        """Number of control ticks."""
+        """Number of control ticks in the block."""
         return int(self.times.shape[0])
 
     @property
@@ -122,7 +130,8 @@ class ReferenceTable:
 
 @dataclass(frozen=True)
 class Run:
-    """The arrays of one run, handed to :meth:`Controller.start` once and kept current by the loop.
+    """The arrays of one run, handed to :meth:`Controller.start` (once per block of ticks: ``reference``
+    is the block's) and kept current by the loop.
 
     ``data`` is the plant at the *measured* state, valid after ``mj_step1`` (kinematics, mass matrix
     and its factorisation, ``qfrc_bias``): the live data, or, when sensor hooks change what the
@@ -336,11 +345,17 @@ class Controller:
     # ---- the law (one of the two)
 
     def reset(self) -> None:
-        """Once per run, before :meth:`start`: reset per-run state (an integral, counters), so that a
-        second run of the same simulation starts afresh. Default: nothing."""
+        """Once per run, before the first :meth:`start`: reset per-run state (an integral, counters),
+        so that a second run of the same simulation starts afresh. Default: nothing."""
+
+    def runs_in_engine(self) -> bool:
+        """True if :meth:`start` returns an :class:`EngineTable` (MuJoCo steps the law): the loop then
+        gives it the whole run as one block, whose ``ctrl`` rows it steps in C. Default: False."""
+        return False
 
     def start(self, run: Run) -> Law:
-        """Bind the run's arrays once and return the law ``law(i)`` (or an :class:`EngineTable`).
+        """Bind a block's arrays and return the law ``law(j)`` for its rows (or an :class:`EngineTable`):
+        called for every block of the run (module docstring), after one :meth:`reset`.
 
         Default: a law that refreshes a :class:`State` and a :class:`Reference` (views of the run's
         arrays) and calls :meth:`update`.

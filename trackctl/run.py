@@ -35,9 +35,9 @@ from trackctl.scenario.build import build_robot, compile_robot
 from trackctl.scenario.expect import TIMING, ExpectReport
 from trackctl.scenario.expect import check as check_expectations
 from trackctl.scenario.expect import check_names as check_metric_names
-from trackctl.scenario.hints import range_violations, reference_hints
+from trackctl.scenario.hints import reference_hints, reference_range_violations
 from trackctl.scenario.schema import Scenario, dump_yaml, load_scenario
-from trackctl.sim.log import Thinned
+from trackctl.sim.log import BLOCK_TICKS, Thinned
 from trackctl.sim.loop import Outcome, Simulation
 from trackctl.sim.robot import Robot
 from trackctl.sim.robot import joint_units as robot_joint_units
@@ -122,10 +122,11 @@ def output_estimate(scenario: Scenario, recording: bool = True) -> int:
     return int(table if scenario.output.timeseries else 0) + recorded
 
 
-def build_simulation(scenario: Scenario) -> Simulation:
+def build_simulation(scenario: Scenario, *, block_ticks: int = BLOCK_TICKS) -> Simulation:
     """The scenario's compiled plant at its initial state, its controller (configured, then its spec
     edit compiled), the disturbances and analysis monitors, in a :class:`Simulation` ready to ``run``
-    (what :func:`run_scenario` runs)."""
+    (what :func:`run_scenario` runs). ``block_ticks``: the ticks of a block of the reference and the law
+    (:class:`~trackctl.sim.loop.Simulation`; smaller only to test the blocks' seams)."""
     with in_file(scenario.file):
         robot = build_robot(scenario)
         q0 = scenario.trajectory.initial()
@@ -144,6 +145,7 @@ def build_simulation(scenario: Scenario) -> Simulation:
         duration=scenario.sim.duration,
         data=data,
         hooks=(*scenario.disturbances, *monitors),
+        block_ticks=block_ticks,
     )
 
 
@@ -292,7 +294,7 @@ def _run(
     step(f"building {Path(scenario.robot.model).name} and the reference")
     sim = build_simulation(scenario)
     robot, controller = sim.robot, sim.controller
-    violations = range_violations(robot.model, robot.joint_names, sim.times, sim.q_ref)
+    violations = reference_range_violations(robot.model, robot.joint_names, sim.reference)
     with in_file(scenario.file):
         hints = reference_hints(scenario.trajectory.end_time, sim.n_ticks * sim.control_period,
                                 violations, scenario.sim.joint_range)  # fmt: skip

@@ -72,7 +72,7 @@ _RUN = (
         Phase("controller and its gains", "trackctl.run", "make_controller"),
         Phase("reference on the control grid", "trackctl.sim.loop", "prepare_reference"),
     )),
-    Phase("reference range check", "trackctl.run", "range_violations"),
+    Phase("reference range check", "trackctl.run", "reference_range_violations"),
     Phase("loop (metrics' wall_time_s)", "trackctl.sim.loop", "Simulation._loop", _LOOP),
     Phase("metrics (a run kept whole)", "trackctl.run", "compute_metrics"),
     Phase("time-series columns of the overview", "trackctl.run", "timeseries_columns"),

@@ -5,7 +5,7 @@
 * :mod:`~trackctl.scenario.trajectory`, :mod:`~trackctl.scenario.sinesweep`: joint-space references;
 * :mod:`~trackctl.scenario.cartesian`: end-effector paths (9.6); :mod:`~trackctl.scenario.rotation`:
   quaternion arithmetic; :mod:`~trackctl.scenario.ik`: the trajectory conversion of 9.6.1;
-  :mod:`~trackctl.scenario.reference`: the whole reference on the control grid;
+  :mod:`~trackctl.scenario.reference`: the reference on the control grid, in blocks of ticks;
 * :mod:`~trackctl.scenario.expect`: ``expect:`` bounds on the metrics.
 
 Imports: :mod:`trackctl.sim.loop` (drives, robots, disturbances), :mod:`trackctl.models`,

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -22,7 +23,10 @@ import numpy as np
 from trackctl.errors import ConfigError
 from trackctl.sim.robot import joint_units
 
-__all__ = ["RangeViolation", "range_violations", "reference_hints"]
+if TYPE_CHECKING:
+    from trackctl.scenario.reference import BlockedReference
+
+__all__ = ["RangeViolation", "range_violations", "reference_hints", "reference_range_violations"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,29 @@ def range_violations(
             unit = joint_units(model, [name])[0]
             out.append(RangeViolation(name, float(times[k]), float(q_ref[k, j]), low, high, unit))
     return sorted(out, key=lambda v: v.time)
+
+
+def reference_range_violations(
+    model: mujoco.MjModel, joint_names: Sequence[str], reference: BlockedReference
+) -> list[RangeViolation]:
+    """:func:`range_violations` of a run's whole reference, from its range per block: only a block
+    whose q_d leaves a joint's range is looked at (computed again if it is not at hand)."""
+    if reference.q_min.shape[1] != len(joint_names):
+        return []
+    found: dict[str, RangeViolation] = {}
+    for j, name in enumerate(joint_names):
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0 or not model.jnt_limited[jid]:
+            continue
+        low, high = (float(v) for v in model.jnt_range[jid])
+        slack = 1e-9 * max(high - low, 1.0)
+        low_q, high_q = reference.q_min[:, j], reference.q_max[:, j]
+        leaving = np.flatnonzero((low_q < low - slack) | (high_q > high + slack))
+        if leaving.size:
+            table = reference.table(int(leaving[0]))
+            hits = range_violations(model, [name], table.times, table.q[:, j : j + 1])
+            found.update({v.joint: v for v in hits})
+    return sorted(found.values(), key=lambda v: v.time)
 
 
 def reference_hints(

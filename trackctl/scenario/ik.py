@@ -58,6 +58,15 @@ class IKReport:
     max_iterations: int  # Newton iterations of the hardest sample
     min_singular_value: float  # smallest singular value of J along the path [m] / [-]
 
+    def merged(self, other: IKReport) -> IKReport:
+        """The report of two parts of one path (the worst of each)."""
+        return IKReport(
+            max(self.max_position_residual, other.max_position_residual),
+            max(self.max_orientation_residual, other.max_orientation_residual),
+            max(self.max_iterations, other.max_iterations),
+            min(self.min_singular_value, other.min_singular_value),
+        )
+
     def metrics(self) -> dict[str, float]:
         return {
             "ik_max_position_residual": self.max_position_residual,
@@ -167,12 +176,31 @@ class DampedInverse:
         return jac_dot.T @ y + self.solve(rhs)
 
 
+@dataclass(frozen=True)
+class IKResume:
+    """Where a conversion goes on: the sample before the first one to convert (its time [s] and
+    q_d [rad], q̇_d [rad/s], q̈_d [rad/s²]), from which that one is warm-started."""
+
+    time: float
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+
+
 def joint_reference(
-    robot: Robot, task: TaskArrays, times: np.ndarray, q0: np.ndarray, options: IKOptions | None = None
+    robot: Robot,
+    task: TaskArrays,
+    times: np.ndarray,
+    q0: np.ndarray,
+    options: IKOptions | None = None,
+    resume: IKResume | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, IKReport]:
     """q_d, q̇_d, q̈_d (N, n) for the task reference on ``times``, starting from ``q0`` (9.6.1).
 
-    Raises :class:`ConfigError` (field ``trajectory``) if a sample is not reachable.
+    ``q0`` is also the posture a redundant arm's self-motion is pulled to. ``resume``: the samples
+    follow an earlier part of the same path, whose last sample it is; the result is then the same, to
+    the bit, as converting both parts at once. Raises :class:`ConfigError` (field ``trajectory``) if a
+    sample is not reachable.
     """
     opt = options or IKOptions()
     kin = SiteKinematics(robot)
@@ -192,6 +220,9 @@ def joint_reference(
         if i > 0:
             h = float(times[i] - times[i - 1])
             q = q_out[i - 1] + h * dq_out[i - 1] + 0.5 * h * h * ddq_out[i - 1]
+        elif resume is not None:
+            h = float(times[0] - resume.time)
+            q = resume.q + h * resume.dq + 0.5 * h * h * resume.ddq
         it = 0
         while True:  # Newton on the pose error, minimum-norm steps
             kin.update(q)

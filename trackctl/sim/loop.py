@@ -29,6 +29,7 @@ one step at a time to find the tick. The loop knows no controller by name.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import inspect
 import time
 import traceback
@@ -100,19 +101,25 @@ class Binding:
     then :meth:`command` of a tick.
     """
 
-    run: Run
+    run: Run  # its ``reference`` is the block the law is bound to
     law: Law
     plan: Plan
     refresh: Callable[[int], None] | None  # what the controller sees at tick i, from the live data
 
     def command(self, i: int) -> np.ndarray:
-        """The law's command at tick ``i`` for the data's current state (a copy): the loop's own
-        state refresh (sensor hooks included), then the law."""
+        """The law's command at tick ``i`` (of the bound block) for the data's current state (a copy):
+        the loop's own state refresh (sensor hooks included), then the law."""
         if isinstance(self.law, EngineTable):
             raise TypeError("the law runs inside MuJoCo: its ctrl rows are law.ctrl")
+        table = self.run.reference
+        if not table.first <= i < table.first + table.rows:
+            raise IndexError(
+                f"tick {i} is outside the bound block (ticks {table.first} … "
+                f"{table.first + table.rows - 1}): Simulation.rebind(binding, block) binds another"
+            )
         if self.refresh is not None:
             self.refresh(i)
-        self.law(i)
+        self.law(i - table.first)
         return np.array(self.run.command)
 
 
@@ -129,6 +136,7 @@ class Simulation:
         duration: float,
         data: mujoco.MjData | None = None,
         hooks: Sequence[Hook] = (),
+        block_ticks: int = BLOCK_TICKS,
     ) -> None:
         self.robot = robot
         self.controller = controller
@@ -138,23 +146,16 @@ class Simulation:
         self.control_period = self.substeps * self.model.opt.timestep
         self.n_ticks = round(duration / self.control_period)
         self.times = np.arange(self.n_ticks) * self.control_period
+        # Blocks of the reference and of the law: a run with hooks (their buffers and the reference
+        # they read span the run) and a law inside the engine (its ctrl rows, stepped in C) get one.
+        whole = bool(hooks) or controller.runs_in_engine()
+        self.block_ticks = max(1, self.n_ticks) if whole else max(1, int(block_ticks))
         # joint reference (for a Cartesian trajectory its 9.6.1 conversion) and task reference
-        prepared = prepare_reference(
+        self.reference = prepare_reference(
             trajectory, robot, self.times, controller.ik_options(), repr(controller.name),
-            task=controller.uses_task_reference(),
+            task=controller.uses_task_reference(), block_ticks=self.block_ticks,
         )  # fmt: skip
-        self.q_ref, self.dq_ref, self.ddq_ref = prepared.q, prepared.dq, prepared.ddq
-        self.task = prepared.task  # None without an ``ee`` site or when the law does not read it
-        self.reference_metrics = prepared.metrics  # notes on the conversion (metrics.json)
-        task = self.task
-        self.reference = ReferenceTable(
-            self.times, self.q_ref, self.dq_ref, self.ddq_ref,
-            *((None,) * 4 if task is None else (task.x, task.quat, task.dx, task.ddx)),
-        )  # fmt: skip
-        for table in (self.reference.q, self.reference.dq, self.reference.ddq, self.reference.x,
-                      self.reference.quat, self.reference.dx, self.reference.ddx):  # fmt: skip
-            if table is not None:  # controllers get views of these: nobody writes into them
-                table.flags.writeable = False
+        self.reference_metrics = self.reference.metrics  # notes on the conversion (metrics.json)
         self.log_bodies = True  # log the body poses (the recording's 3D playback) with every row
         self.q0 = trajectory.initial()
         self.commands = CommandMap.from_drives(robot.drives)
@@ -283,12 +284,14 @@ class Simulation:
 
     # ------------------------------------------------------------------ binding the run
 
-    def bind(self) -> Binding:
+    def bind(self, table: ReferenceTable | None = None) -> Binding:
         """Start a run: the hooks bound and given their per-run buffers, the run's arrays
-        (:class:`~trackctl.controller.Run`), the controller's law on them (its ``reset``, then ``start``)
-        and how the loop keeps them current. What :meth:`run` uses, and what tests and notebooks call."""
+        (:class:`~trackctl.controller.Run`), the controller's law on them (its ``reset``, then ``start``
+        on the first block of the reference, or on ``table``) and how the loop keeps them current. What
+        :meth:`run` uses, and what tests and notebooks call."""
         m, d, robot = self.model, self.data, self.robot
-        info = RunInfo(self.n_ticks, self.control_period, float(m.opt.timestep), self.q_ref)
+        q_ref = self.reference.table(0).q if self.hooks else np.zeros((0, len(robot.joint_names)))
+        info = RunInfo(self.n_ticks, self.control_period, float(m.opt.timestep), q_ref)
         for hook in self.hooks:  # once per run: a hook's state never carries over to the next run
             hook.bind(m, robot.joint_names, robot.dof_adr)
             hook.begin(info)
@@ -330,9 +333,8 @@ class Simulation:
                 q.flags.writeable = False
                 dq.flags.writeable = False
         shadow = mujoco.MjData(m) if sensed else None
-        run = Run(
-            m, shadow if shadow is not None else d, self.reference, z, q_index, dq_index, q, dq, command
-        )
+        block = table if table is not None else self.reference.table(0)
+        run = Run(m, shadow if shadow is not None else d, block, z, q_index, dq_index, q, dq, command)
         plan = Plan(
             z_live, vel_offset, fill_z, take_q or take_dq, alias,
             d.ctrl[c0 : c0 + nj] if contiguous else None, ctrl_idx, scale, shadow,
@@ -340,6 +342,12 @@ class Simulation:
         refresh = self._refresh(run, plan)
         self.controller.reset()
         law = self.controller.start(run)
+        if isinstance(law, EngineTable) != self.controller.runs_in_engine():
+            raise TypeError(
+                f"{type(self.controller).__qualname__}.start returned "
+                f"{'an' if isinstance(law, EngineTable) else 'no'} EngineTable but runs_in_engine() is "
+                f"{self.controller.runs_in_engine()}"
+            )
         if isinstance(law, EngineTable):
             hooks = [h.kind for h in (*self._sensors, *self._actuation, *self._monitors)]
             if hooks:
@@ -353,6 +361,12 @@ class Simulation:
                     f"EngineTable.ctrl must have shape ({self.n_ticks}, {m.nu}), got {law.ctrl.shape}"
                 )
         return Binding(run, law, plan, refresh)
+
+    def rebind(self, bound: Binding, block: int) -> Binding:
+        """The same run's law on block ``block`` of the reference (the controller's ``start`` on it; its
+        per-run state goes on): what the loop does when the run enters that block."""
+        run = dataclasses.replace(bound.run, reference=self.reference.table(block))
+        return Binding(run, self.controller.start(run), bound.plan, bound.refresh)
 
     def _refresh(self, run: Run, plan: Plan) -> Callable[[int], None] | None:
         """What the controller sees at tick ``i``, from the live data: z (when it is no view of the data),
@@ -560,7 +574,7 @@ class Simulation:
             failed = Outcome(empty, 0, 0.0, failure=_one_line(exc), failed_time=0.0)
             failed.failed_in = self._culprit(exc)
             return failed
-        tick: Callable[[int], None]
+        tick: Callable[[int], None]  # the law of the current block, on its rows
         if isinstance(bound.law, EngineTable):
             if not self.hooks:
                 outcome = self._rollout(bound.law.ctrl, progress, logging)
@@ -583,9 +597,12 @@ class Simulation:
         # the last step's torque, not the first's: then actuator_force is copied after mj_step2.
         sensed = robot.force_sensors is not None and substeps == 1
         names = ["qpos", "qvel", "ctrl", "act"] + (["xpos", "xquat"] if self.log_bodies else [])
-        # The rows go to the sink in blocks of BLOCK_TICKS ticks: the buffer holds one block and a chunk.
-        chunk = min(max(1, rows // 200), BLOCK_TICKS)  # progress reports, and where a block may end
-        capacity = min(rows, BLOCK_TICKS) + chunk + 1
+        # The rows go to the sink in blocks of ticks (those of the reference's blocks, shifted by one:
+        # a tick's drive torque comes with the next row): the buffer holds one block and a chunk.
+        ref_block = self.block_ticks  # the law is bound again at every multiple of this
+        log_block = min(ref_block, BLOCK_TICKS)
+        chunk = min(max(1, rows // 200), log_block)  # progress reports, and where a block may end
+        capacity = min(rows, log_block) + chunk + 1
         arena = self._arena(names + (["sensordata"] if sensed else []), capacity if logging else 0)
         pairs = arena.pairs if logging else []
         one_span = len(pairs) == 1
@@ -612,15 +629,23 @@ class Simulation:
         done, i = 0, 0
         diverged = interrupted = False
         failure, culprit = "", ""
+        offset = 0  # the tick of the law's row 0 (its block's first)
         start = time.perf_counter()
         try:
-            for first in range(0, rows, chunk):
-                last = min(rows, first + chunk)
+            first = 0
+            while first < rows:
+                if first and first % ref_block == 0:  # the next block of the reference: the law on it
+                    i, began = first, time.perf_counter()  # (a start that raises: ticks < first done)
+                    bound = self.rebind(bound, first // ref_block)
+                    tick = bound.law  # type: ignore[assignment]
+                    offset = first
+                    aside[0] += time.perf_counter() - began
+                last = min(rows, first + chunk, (first // ref_block + 1) * ref_block)
                 for i in range(first, last):
                     step1(m, d)
                     if pre is not None:
                         pre(i)
-                    tick(i)
+                    tick(i - offset)
                     if post is not None:
                         post(i, i - base)
                     if to_ctrl is not None:
@@ -641,7 +666,7 @@ class Simulation:
                     progress(last / rows)
                 if watch is not None:
                     watch(last)
-                if logging and last - base >= BLOCK_TICKS and last < rows:
+                if logging and last - base >= log_block and last < rows:
                     # a block is full: all but the last tick (whose drive torque comes with the next
                     # row) to the sink; that tick's row starts the buffer again
                     keep = last - 1 - base
@@ -651,6 +676,7 @@ class Simulation:
                     if copy_force:
                         force_rows[0] = force_rows[keep]
                     base = self._base = last - 1
+                first = last
         except _SinkFailed as failed:
             self._logged = None
             raise failed.error from None
@@ -712,9 +738,9 @@ class Simulation:
         aid = np.asarray(robot.actuator_ids)
         ee = robot.ee_site
         if signals is None:
-            zeros = np.zeros((rows, nj))
+            zeros, ref = np.zeros((rows, nj)), self.reference.rows(0, rows)
             return Log(
-                self.times[:rows], zeros, zeros, self.q_ref, self.dq_ref, self.ddq_ref, zeros, zeros, zeros,
+                self.times[:rows], zeros, zeros, ref.q, ref.dq, ref.ddq, zeros, zeros, zeros,
                 zeros, np.zeros((rows, m.nq)), None, rows,
             ).truncate()  # fmt: skip
         qpos, qvel, force = signals["qpos"], signals["qvel"], signals["force"]
@@ -729,16 +755,16 @@ class Simulation:
         if body_xpos is not None and body_xquat is not None and ee >= 0:
             body = int(m.site_bodyid[ee])
             ee_pos, ee_quat = site_pose(m, ee, body_xpos[:, body], body_xquat[:, body])
-        ticks = slice(first, first + rows * stride, stride)
+        ref = self.reference.rows(first, rows, stride)  # copies
         ee_des = ee_quat_des = None
-        if self.task is not None:
-            ee_des, ee_quat_des = self.task.x[ticks], self.task.quat[ticks]
+        if ref.x is not None and ref.quat is not None:
+            ee_des, ee_quat_des = ref.x, ref.quat
         elif ee >= 0:  # X_d = kin(q_d) of the logged rows only
-            ee_des, ee_quat_des = site_path(m, ee, robot.qpos_adr, self.q_ref[ticks][:rows])
+            ee_des, ee_quat_des = site_path(m, ee, robot.qpos_adr, ref.q)
         return Log(
-            time=self.times[ticks].copy(),
+            time=self.times[first : first + rows * stride : stride].copy(),
             q=np.ascontiguousarray(qpos[:, robot.qpos_adr]), dq=np.ascontiguousarray(qvel[:, robot.dof_adr]),
-            q_des=self.q_ref[ticks], dq_des=self.dq_ref[ticks], ddq_des=self.ddq_ref[ticks],
+            q_des=ref.q, dq_des=ref.dq, ddq_des=ref.ddq,
             torque=force * gear, voltage=voltage, current=force / k, command=command,
             qpos=np.ascontiguousarray(qpos), ee=ee_pos, rows=rows, ee_quat=ee_quat,
             ee_des=ee_des, ee_quat_des=ee_quat_des,
