@@ -1,8 +1,9 @@
 """Affine laws bound to a run: a command that is affine in arrays the loop keeps current.
 
 Many laws of the chapter are affine in the measured state z (and in model terms MuJoCo has just
-computed): u_i = F[i] − W z, with F the reference terms of every tick and W the feedback gains.
-Made once per run, such a law costs one or two calls a tick:
+computed): u_i = F[i] − W z, with F the reference terms of every tick of a block and W the feedback
+gains. Made once per block of ticks (:meth:`trackctl.controller.Controller.start`), such a law costs
+one or two calls a tick:
 
 * :func:`affine_law`: u_i = F[i] − W z (one product and one subtraction);
 * :class:`TickRows`: the matrices [B | f[i]] of a block of ticks, so that B y + f[i] is one product
@@ -32,10 +33,11 @@ def affine_law(w: np.ndarray, f: np.ndarray, run: Run) -> Law:
 
 
 class TickRows:
-    """The matrices [B | f[i]] of the ticks i of a run, so that B y + f[i] is one product.
+    """The matrices [B | f[i]] of the ticks i of a block, so that B y + f[i] is one product.
 
     A law whose command is u_i = B y + f[i] (f: a per-tick vector, e.g. the reference terms) keeps
-    y1 = [y; 1] and computes u_i = ``rows[j]`` @ y1 (``dots[j](y1, out)``) for tick i = k·BLOCK + j.
+    y1 = [y; 1] and computes u_i = ``rows[j]`` @ y1 (``dots[j](y1, out)``) for the block's row
+    i = k·BLOCK + j (these blocks of :attr:`BLOCK` rows are within the loop's block of ticks).
     The matrices live in one block of :attr:`BLOCK` ticks: B is written once, f's rows for block k
     go into the last column when the law enters it (``if k != rows.block: rows.fill(k)``); memory
     stays constant whatever the run's length.

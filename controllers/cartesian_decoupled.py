@@ -57,7 +57,7 @@ Torque drives take τ; voltage drives U_a = R_a τ/(k_a·gear) + k_b·gear·q̇ 
 (:func:`trackctl.sim.drive.voltage_for_torque`), exact for L_a = 0 below the limits.
 
 Per tick the law takes fifteen calls (eighteen for a redundant arm), each one MuJoCo or NumPy
-call on arrays bound once per run: J and J̇ by ``mj_jacSite``/``mj_jacDot``, written straight into
+call on arrays bound once per block of ticks: J and J̇ by ``mj_jacSite``/``mj_jacDot``, written straight into
 the columns of one block B whose product with the joint velocity gives [J q̇; J̇ q̇; q̇] at once;
 the orientation error from ``mju_subQuat`` of the step's ``site_xquat`` rotated to the world
 frame; Ẍ* − J̇ q̇ = [S | P[i]] u as one product (P = Ẍ_d + K_v Ẋ_d of every tick in the last
@@ -179,6 +179,9 @@ class CartesianDecoupled(Controller):
         return out
 
     # ------------------------------------------------------------------ the law
+
+    def blockwise(self) -> bool:
+        return True  # start binds one block's rows; per-run state is reset in reset()
 
     def start(self, run: Run) -> Law:
         """The law on the run's data at the measured state (module docstring).

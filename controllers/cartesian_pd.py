@@ -72,6 +72,10 @@ class CartesianPD(Controller):
         rows = 6 if params.orientation else 3
         self.kp = np.concatenate([gains["kp_position"], gains["kp_orientation"]])[:rows]
         self.kv = np.concatenate([gains["kv_position"], gains["kv_orientation"]])[:rows]
+        self._gravity_data: tuple[mujoco.MjModel, mujoco.MjData] | None = None
+
+    def blockwise(self) -> bool:
+        return True  # start binds one block's rows; per-run state is reset in reset()
 
     def start(self, run: Run) -> Law:
         table = run.reference
@@ -82,9 +86,12 @@ class CartesianPD(Controller):
         rows, n = task.rows, m.nv
         kp, kv, force, tmp = self.kp, self.kv, np.zeros(rows), np.zeros(rows)
         tau, gravity, tmp_n = np.zeros(n), np.zeros(n), np.zeros(n)
-        # G(q): a data of its own whose qvel stays 0, so mj_rne without acceleration is gravity only
-        g_data = mujoco.MjData(m)
-        g_data.qpos[:] = run.data.qpos
+        # G(q): a data of its own whose qvel stays 0, so mj_rne without acceleration is gravity only;
+        # made at the run's first block from its initial state, and kept for the later blocks
+        if table.first == 0 or self._gravity_data is None or self._gravity_data[0] is not m:
+            self._gravity_data = (m, mujoco.MjData(m))
+            self._gravity_data[1].qpos[:] = run.data.qpos
+        g_data = self._gravity_data[1]
         g_qpos, qadr = g_data.qpos, self.plant.qpos_adr
         compensate = self.params.gravity
         commands, q, dq, out = self.plant.commands, run.q, run.dq, run.command

@@ -73,6 +73,9 @@ class ComputedTorque(Controller):
             plant.model, plant.spec, plant.joint_dofs, plant.q0, site=plant.ee_site, error=params.model_error
         )
 
+    def blockwise(self) -> bool:
+        return True  # start binds one block's rows; per-run state is reset in reset()
+
     def start(self, run: Run) -> Law:
         model = self.model
         model.bind(run.model, run.data)

@@ -47,6 +47,9 @@ class Feedforward(Controller):
             plant.model, plant.spec, plant.joint_dofs, plant.q0, site=plant.ee_site, error=params.model_error
         )
 
+    def blockwise(self) -> bool:
+        return True  # start binds one block's rows; per-run state is reset in reset()
+
     def start(self, run: Run) -> Law:
         model, table, n = self.model, run.reference, self.plant.n_joints
         model.bind(run.model, run.data)

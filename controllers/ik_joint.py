@@ -79,6 +79,9 @@ class IKJoint(Controller):
     def runs_in_engine(self) -> bool:
         return self.inner.runs_in_engine()
 
+    def blockwise(self) -> bool:
+        return self.inner.blockwise()
+
     def reset(self) -> None:
         self.inner.reset()
 

@@ -223,6 +223,9 @@ class PD(Controller):
             f += run.reference.dq * (scale * self.kv)
         return w, f
 
+    def blockwise(self) -> bool:
+        return True  # start binds one block's rows; per-run state is reset in reset()
+
     def start(self, run: Run) -> Law:
         if self.onboard is not None:
             return self.onboard.table(run)

@@ -122,6 +122,9 @@ class PDGravity(Controller):
     def runs_in_engine(self) -> bool:
         return self.pd.runs_in_engine()
 
+    def blockwise(self) -> bool:
+        return True  # start binds one block's rows; per-run state is reset in reset()
+
     def start(self, run: Run) -> Law:
         """The PD law plus τ_com: from the engine, precomputed (desired state) or from the tick's terms."""
         if self.params.gravity == "engine":

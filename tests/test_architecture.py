@@ -19,7 +19,7 @@ PACKAGES = {
 
 #: Layers, bottom first: a module may import its own layer and those below, never one above.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("trackctl.errors", "trackctl.yamlfile", "trackctl.config"),
+    ("trackctl.errors", "trackctl.environment", "trackctl.yamlfile", "trackctl.config"),
     ("trackctl.chapter.design",),
     ("trackctl.sim.drive", "trackctl.sim.robot", "trackctl.sim.plant", "trackctl.sim.arena",
      "trackctl.sim.poses", "trackctl.sim.log", "trackctl.sim.hooks", "trackctl.sim.dynamics",

@@ -9,11 +9,14 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
+from trackctl.controller import Controller, EngineTable
+from trackctl.errors import ConfigError
 from trackctl.run import build_simulation
 from trackctl.scenario import reference
 from trackctl.scenario.hints import range_violations, reference_range_violations
 from trackctl.scenario.schema import load_scenario
-from trackctl.sim.log import Log
+from trackctl.sim.log import Collect, Log
+from trackctl.sim.loop import Simulation
 
 BLOCK = 37  # ticks: prime, so that the seams fall anywhere in the loop's chunks and the laws' own blocks
 FAST = {"sim.timestep": 0.0005, "sim.control_period": 0.001}
@@ -27,7 +30,9 @@ CASES = {
     ),
     "computed_torque": ("ur5_quintic_computed_torque", {"sim.duration": 0.3}),
     "feedforward": ("planar2_feedforward", {"sim.duration": 0.3}),
-    "partitioned with integral (update form)": ("cubic_spring_partitioned_integral", {"sim.duration": 0.3}),
+    "partitioned with integral (update form)": (
+        "cubic_spring_partitioned_integral", {"sim.duration": 0.3, "disturbances": []},
+    ),
     "cartesian_decoupled on a circle (9.6.1 path)": ("ur5_circle_cartesian_decoupled", {"sim.duration": 0.4}),
     "cartesian_decoupled, redundant, on a line": ("panda_line_cartesian_decoupled", {"sim.duration": 0.6}),
     "cartesian_pd": ("ur5_line_cartesian_pd", {"sim.duration": 0.5}),
@@ -38,6 +43,7 @@ CASES = {
 def run_in_blocks(name: str, overrides: dict, block: int) -> tuple[Log, dict]:
     scenario = load_scenario(name, {**FAST, **overrides})
     sim = build_simulation(scenario, block_ticks=block)
+    assert sim.reference.blocks == -(-sim.n_ticks // block)  # in blocks indeed (no hook makes it one)
     outcome = sim.run()
     assert outcome.status == "ok"
     return outcome.log, sim.controller.metrics()
@@ -48,13 +54,25 @@ def test_a_run_in_blocks_is_the_run_in_one(case: str) -> None:
     name, overrides = CASES[case]
     whole, whole_metrics = run_in_blocks(name, overrides, 100_000)
     blocks, block_metrics = run_in_blocks(name, overrides, BLOCK)
-    assert whole.rows == blocks.rows > 4 * BLOCK
+    _assert_same(case, whole, blocks)
+    assert whole_metrics == block_metrics
+    assert np.max(np.abs(whole.q_des[-1] - whole.q_des[0])) > 1e-3  # the reference moves across the seams
+
+
+@pytest.mark.parametrize("block", [1, 2, 3])
+def test_the_smallest_blocks_too(block: int) -> None:
+    """Blocks of one tick: every log block is one row (each a copy of its own), none is empty."""
+    whole, _ = run_in_blocks("ur5_quintic_pd", {"sim.duration": 0.02}, 100_000)
+    blocks, _ = run_in_blocks("ur5_quintic_pd", {"sim.duration": 0.02}, block)
+    _assert_same(f"blocks of {block}", whole, blocks)
+
+
+def _assert_same(case: str, whole: Log, blocks: Log) -> None:
+    assert whole.rows == blocks.rows
     for f in fields(Log):
         a, b = getattr(whole, f.name), getattr(blocks, f.name)
         if isinstance(a, np.ndarray):
             np.testing.assert_array_equal(a, b, err_msg=f"{case}: {f.name}")
-    assert whole_metrics == block_metrics
-    assert np.max(np.abs(whole.q_des[-1] - whole.q_des[0])) > 1e-3  # the reference moves across the seams
 
 
 def test_a_long_cartesian_run_converts_its_later_blocks_again_to_the_same_run(monkeypatch) -> None:
@@ -131,3 +149,81 @@ def test_a_law_whose_start_raises_at_a_later_block_ends_the_run_there() -> None:
     assert outcome.status == "failed" and "no law for this block" in outcome.failure
     assert outcome.log.rows == 2 * BLOCK
     assert outcome.failed_time == pytest.approx(2 * BLOCK * sim.control_period)
+
+
+class OwnStart(Controller):
+    """A law with its own start written for one call a run (state made there, law(i) by run tick)."""
+
+    name = "own_start"
+
+    def start(self, run):
+        self.calls = getattr(self, "calls", 0) + 1
+        count, out, rows = [0], run.command, run.reference.rows
+
+        def law(i: int) -> None:
+            assert i == count[0] < rows  # the run's tick: one block, from 0
+            count[0] += 1
+            out[:] = 0.0
+
+        return law
+
+
+def _with(sim, controller):  # the same run with another controller on its plant
+    return Simulation(sim.robot, controller, sim_trajectory(), control_period=sim.control_period,
+                      duration=sim.n_ticks * sim.control_period, block_ticks=BLOCK)  # fmt: skip
+
+
+def sim_trajectory():
+    return load_scenario("ur5_quintic_pd").trajectory
+
+
+def test_a_controller_with_its_own_start_gets_the_whole_run_unless_it_says_blockwise() -> None:
+    sim = build_simulation(load_scenario("ur5_quintic_pd", {**FAST, "sim.duration": 0.2}), block_ticks=BLOCK)
+    own = OwnStart(None, sim.controller.plant)
+    assert not own.blockwise() and sim.controller.blockwise()
+    run = _with(sim, own)
+    assert run.reference.blocks == 1
+    assert run.run().status == "ok" and own.calls == 1
+
+
+def test_an_engine_law_on_a_block_is_refused_naming_the_declaration() -> None:
+    class Engine(Controller):
+        def blockwise(self) -> bool:
+            return True  # but forgets runs_in_engine()
+
+        def start(self, run):
+            return EngineTable(np.zeros((run.reference.rows, run.model.nu)))
+
+    sim = build_simulation(load_scenario("ur5_quintic_pd", {**FAST, "sim.duration": 0.2}), block_ticks=BLOCK)
+    with pytest.raises(ConfigError, match="runs_in_engine"):
+        _with(sim, Engine(None, sim.controller.plant)).run()
+
+
+def test_a_law_that_raises_at_the_first_tick_fails_the_run_with_no_rows() -> None:
+    sim = build_simulation(load_scenario("ur5_quintic_pd", {**FAST, "sim.duration": 0.2}))
+
+    class Broken(Controller):
+        def update(self, state, ref, out):
+            raise RuntimeError("no command")
+
+    outcome = _with(sim, Broken(None, sim.controller.plant)).run()
+    assert outcome.status == "failed" and outcome.log.rows == 0 and outcome.log.ee_des is not None
+
+
+def test_ctrl_c_while_a_block_is_sent_sends_it_once() -> None:
+    class Interrupting(Collect):
+        raised = False
+
+        def add(self, log, first):
+            super().add(log, first)
+            if first > 0 and not self.raised:
+                self.raised = True
+                raise KeyboardInterrupt  # after the sink took the second block
+
+    sim = build_simulation(load_scenario("ur5_quintic_pd", {**FAST, "sim.duration": 0.3}), block_ticks=BLOCK)
+    sink = Interrupting()
+    outcome = sim.run(sink=sink)
+    assert outcome.status == "interrupted"
+    ticks = np.round(outcome.log.time / sim.control_period).astype(int)
+    np.testing.assert_array_equal(ticks, np.arange(len(ticks)))  # every tick once, in order
+    assert len(ticks) == outcome.sim_steps // sim.substeps > 2 * BLOCK - 2  # what ran: two blocks and more

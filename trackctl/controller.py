@@ -23,9 +23,12 @@ Lifecycle of one run, in order:
    ``run.reference.first + j``), or an :class:`EngineTable` for a law that runs inside MuJoCo
    (:meth:`~Controller.runs_in_engine`). A block has at most
    :data:`~trackctl.sim.log.BLOCK_TICKS` ticks, so that what a law derives from its reference (its
-   F[i] rows, a table of commands) stays the same size however long the run; a run with hooks and a
-   law inside the engine get the whole run as one block. State that lives across blocks belongs to
-   the controller, reset in ``reset``, never made in ``start``.
+   F[i] rows, a table of commands) stays the same size however long the run. State that lives across
+   blocks belongs to the controller, reset in ``reset``, never made in ``start``; nor does ``start``
+   read the plant's state (for a later block, ``run.data`` is the previous tick's, after
+   ``mj_step2``). A run with hooks (disturbances, sensors, actuation, monitors), a law inside the
+   engine, and a controller whose :meth:`~Controller.blockwise` is False get the whole run as one
+   block (``start`` once, ``law(i)`` for tick i).
 5. **update**, ``law(j)``: every control tick.
 6. **after the run**: :meth:`~Controller.metrics` (extra entries of ``metrics.json``) and
    :meth:`~Controller.describe` (the resolved parameters, ``scenario.resolved.yaml``).
@@ -348,6 +351,15 @@ class Controller:
         """Once per run, before the first :meth:`start`: reset per-run state (an integral, counters),
         so that a second run of the same simulation starts afresh. Default: nothing."""
 
+    def blockwise(self) -> bool:
+        """True if :meth:`start` may be called for every block of ticks (module docstring: the law binds
+        one block's rows and its per-run state is reset in :meth:`reset`), so that the run's memory does
+        not grow with its length; False: ``start`` is called once, on the whole run as one block.
+        Default: True for a law written as :meth:`update` (the base class's ``start`` binds each
+        block), False for a class with its own ``start`` (written for one call a run) until it returns
+        True here."""
+        return type(self).start is Controller.start
+
     def runs_in_engine(self) -> bool:
         """True if :meth:`start` returns an :class:`EngineTable` (MuJoCo steps the law): the loop then
         gives it the whole run as one block, whose ``ctrl`` rows it steps in C. Default: False."""
@@ -433,9 +445,9 @@ class Controller:
     def uses_task_reference(self) -> bool:
         """True if the law reads the task part of the reference (``ReferenceTable.x``, ``quat``, ``dx``,
         ``ddx``; ``Reference.x`` … in :meth:`update`). For a joint trajectory that part is then computed
-        for every tick before the run, by forward kinematics (X_d = kin(q_d), Ẋ_d = J q̇_d,
-        Ẍ_d = J q̈_d + J̇ q̇_d, 9.6); otherwise only the desired ee path X_d is computed, after the run,
-        for the logged rows. A Cartesian trajectory always gives it. Default: ``space == "task"``."""
+        for every tick, block by block, by forward kinematics (X_d = kin(q_d), Ẋ_d = J q̇_d,
+        Ẍ_d = J q̈_d + J̇ q̇_d, 9.6); otherwise only the desired ee path X_d is computed, for the logged
+        rows. A Cartesian trajectory always gives it. Default: ``space == "task"``."""
         return self.space == "task"
 
     def ik_options(self) -> IKOptions | None:

@@ -57,6 +57,7 @@ _BLOCKS = (
 #: the blocks of the log sent on (derived, then to the files), which the loop's clock leaves out.
 _LOOP = (
     Phase("bind the law", "trackctl.sim.loop", "Simulation.bind"),
+    Phase("the law on the next block (its reference)", "trackctl.sim.loop", "Simulation.rebind"),
     Phase("copy the logged rows out", "trackctl.sim.loop", "Simulation._signals"),
     Phase("derive the log", "trackctl.sim.loop", "Simulation._log", (
         Phase("drive signals (U_a, i_a)", "trackctl.sim.loop", "drive_signals"),

@@ -30,6 +30,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn, TextIO
 
+from trackctl.environment import apply_defaults
 from trackctl.errors import ConfigError, TrackctlError, TrackctlWarning
 
 EXIT_CHECK_FAILED = 4  # an ``expect:`` bound or a golden value did not hold
@@ -428,10 +429,8 @@ def _mujoco_warning(message: str) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``trackctl`` console script."""
     if argv is None:  # the process is this command (console script, python -m trackctl), not a caller's
-        # It never renders with MuJoCo's OpenGL (the viewers are rerun's): without a GL backend, importing
-        # mujoco does not load GLFW (~50 ms), as in a sweep's workers (sweep.backends.WORKER_ENV). A
-        # MUJOCO_GL of the user's wins (a plug-in controller that renders offscreen needs one).
-        os.environ.setdefault("MUJOCO_GL", "disable")
+        # one BLAS thread, no MuJoCo OpenGL context, as in a sweep's workers; the user's settings win
+        apply_defaults()
     args = build_parser().parse_args(argv)
     from trackctl.plugins import NO_PLUGINS_ENV
 

@@ -205,7 +205,7 @@ class _CartesianReference(BlockedReference):
         return _table(times, q, dq, ddq, path, first), report
 
     def _compute(self, k: int) -> ReferenceTable:
-        kept = self._kept.pop(k, None)  # handed to the loop once: the run goes forward
+        kept = self._kept.get(k)  # within KEPT_BYTES: kept for the next run of the same simulation too
         return kept if kept is not None else self._convert(k)[0]
 
 

@@ -109,7 +109,8 @@ class ArenaRows:
         if place.span < 0:
             return np.zeros((rows, *place.shape) if copy else (rows, size))
         block = self.buffers[place.span][lag : lag + rows, place.offset : place.offset + size]
-        return np.ascontiguousarray(block).reshape(rows, *place.shape) if copy else block
+        # a copy even where the slice is contiguous already (one row): the buffer is written again
+        return block.copy().reshape(rows, *place.shape) if copy else block
 
     def store(self, name: str, row: int) -> None:
         """Copy the live array ``name`` into row ``row`` (e.g. a last row after the loop)."""

@@ -147,8 +147,9 @@ class Simulation:
         self.n_ticks = round(duration / self.control_period)
         self.times = np.arange(self.n_ticks) * self.control_period
         # Blocks of the reference and of the law: a run with hooks (their buffers and the reference
-        # they read span the run) and a law inside the engine (its ctrl rows, stepped in C) get one.
-        whole = bool(hooks) or controller.runs_in_engine()
+        # they read span the run), a law inside the engine (its ctrl rows, stepped in C) and one whose
+        # start is not written for blocks get one.
+        whole = bool(hooks) or controller.runs_in_engine() or not controller.blockwise()
         self.block_ticks = max(1, self.n_ticks) if whole else max(1, int(block_ticks))
         # joint reference (for a Cartesian trajectory its 9.6.1 conversion) and task reference
         self.reference = prepare_reference(
@@ -342,11 +343,12 @@ class Simulation:
         refresh = self._refresh(run, plan)
         self.controller.reset()
         law = self.controller.start(run)
-        if isinstance(law, EngineTable) != self.controller.runs_in_engine():
-            raise TypeError(
-                f"{type(self.controller).__qualname__}.start returned "
-                f"{'an' if isinstance(law, EngineTable) else 'no'} EngineTable but runs_in_engine() is "
-                f"{self.controller.runs_in_engine()}"
+        if isinstance(law, EngineTable) and block.rows != self.n_ticks:
+            raise ConfigError(
+                "controller.type",
+                f"{type(self.controller).__qualname__}.start returned an EngineTable for a block of "
+                f"{block.rows} of the run's {self.n_ticks} ticks: a law inside the engine declares "
+                "runs_in_engine() -> True (it then gets the whole run)",
             )
         if isinstance(law, EngineTable):
             hooks = [h.kind for h in (*self._sensors, *self._actuation, *self._monitors)]
@@ -626,8 +628,17 @@ class Simulation:
                 raise _SinkFailed(exc) from exc
             aside[0] += time.perf_counter() - began
 
+        def shift(keep: int) -> None:  # the buffer's rows from ``keep`` on start it again
+            nonlocal base
+            for buf, _ in pairs:
+                buf[0] = buf[keep]
+            if copy_force:
+                force_rows[0] = force_rows[keep]
+            base = self._base = base + keep
+
         done, i = 0, 0
-        diverged = interrupted = False
+        diverged = interrupted = stepping = False  # stepping: in the ticks (tick i is not done)
+        sending: int | None = None  # the rows of a block being sent (a Ctrl-C then: they are sent)
         failure, culprit = "", ""
         offset = 0  # the tick of the law's row 0 (its block's first)
         start = time.perf_counter()
@@ -635,12 +646,13 @@ class Simulation:
             first = 0
             while first < rows:
                 if first and first % ref_block == 0:  # the next block of the reference: the law on it
-                    i, began = first, time.perf_counter()  # (a start that raises: ticks < first done)
+                    began = time.perf_counter()
                     bound = self.rebind(bound, first // ref_block)
                     tick = bound.law  # type: ignore[assignment]
                     offset = first
                     aside[0] += time.perf_counter() - began
                 last = min(rows, first + chunk, (first // ref_block + 1) * ref_block)
+                stepping = True
                 for i in range(first, last):
                     step1(m, d)
                     if pre is not None:
@@ -659,6 +671,7 @@ class Simulation:
                         diverged = True
                         done = i + 1
                         break
+                stepping = False
                 if diverged:
                     break
                 done = last
@@ -666,25 +679,24 @@ class Simulation:
                     progress(last / rows)
                 if watch is not None:
                     watch(last)
-                if logging and last - base >= log_block and last < rows:
+                if logging and last - base >= max(log_block, 2) and last < rows:
                     # a block is full: all but the last tick (whose drive torque comes with the next
                     # row) to the sink; that tick's row starts the buffer again
-                    keep = last - 1 - base
-                    emit(keep)
-                    for buf, _ in pairs:
-                        buf[0] = buf[keep]
-                    if copy_force:
-                        force_rows[0] = force_rows[keep]
-                    base = self._base = last - 1
+                    sending = last - 1 - base
+                    emit(sending)
+                    shift(sending)
+                    sending = None
                 first = last
         except _SinkFailed as failed:
             self._logged = None
             raise failed.error from None
         except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, which the CLI turns into it): keep what was done
-            done, interrupted = i, True
+            done, interrupted = i if stepping else done, True
+            if sending is not None:  # in the sink's hands already: not sent again
+                shift(sending)
             self._dist_acc[:] = 0.0
         except Exception as exc:  # the law (a plug-in's own code) or a hook raised: the run ends here
-            done = i
+            done = i if stepping else done  # (a block's start that raised: every tick before it ran)
             failure, culprit = _one_line(exc), self._culprit(exc)
             self._dist_acc[:] = 0.0
         if logging and sensed:  # what arrives a tick late: the last tick's torque

@@ -49,7 +49,7 @@ def site_path(
     """X = kin(q) of ``site`` for every row of ``q`` (rows, n) [rad, m] over the joints at ``qpos_adr``
     (other joints at ``qpos0``): position (rows, 3) [m] and orientation (rows, 4) [w, x, y, z]. Rows
     equal to the one before are not computed again."""
-    q = np.asarray(q, dtype=float).reshape(len(q), -1)
+    q = np.asarray(q, dtype=float).reshape(len(q), len(qpos_adr))  # (0, n) too: a run of no ticks
     # once per distinct configuration: a reference that holds still (a step, the end of a move) repeats it
     new = np.ones(len(q), dtype=bool)
     new[1:] = np.any(q[1:] != q[:-1], axis=1)

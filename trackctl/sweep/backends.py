@@ -42,6 +42,7 @@ from multiprocessing.connection import Connection, wait
 from types import TracebackType
 from typing import Any, Protocol
 
+from trackctl.environment import PROCESS_ENV
 from trackctl.errors import ConfigError, TrackctlError
 from trackctl.sweep.cases import (
     Estimate,
@@ -158,15 +159,10 @@ def _worker_main(conn: Connection, job: Job) -> None:
         conn.send(("done", None))
 
 
-#: Environment of a pool worker, for each variable the user has not set: one BLAS/OpenMP
-#: thread (as Ray does for a 1-CPU task) and no MuJoCo OpenGL context (workers never render;
-#: saves ~60 ms of start-up: mujoco's import then skips GLFW).
-WORKER_ENV = {
-    "OMP_NUM_THREADS": "1",
-    "OPENBLAS_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
-    "MUJOCO_GL": "disable",
-}
+#: Environment of a pool worker, for each variable the user has not set: that of every trackctl
+#: process (:data:`trackctl.environment.PROCESS_ENV`): one BLAS/OpenMP thread (as Ray does for a
+#: 1-CPU task) and no MuJoCo OpenGL context (workers never render; mujoco's import skips GLFW).
+WORKER_ENV = PROCESS_ENV
 
 
 @contextlib.contextmanager
