@@ -544,7 +544,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--pairs", type=int, default=DEFAULT_PAIRS, help=f"pairs per variant (default {DEFAULT_PAIRS})"
     )
     parser.add_argument("--short-repeats", type=int, help=f"runs at {SHORT:g} s and at T0 (default: --pairs)")
-    parser.add_argument("--no-long", action="store_true", help=f"no {LONG:g} s row (~1 min and 2+ GB a run)")
+    parser.add_argument("--no-long", action="store_true", help=f"no {LONG:g} s row (~1 min a run)")
     parser.add_argument(
         "--long-repeats", type=int, default=LONG_REPEATS, help=f"runs at {LONG:g} s (default {LONG_REPEATS})"
     )

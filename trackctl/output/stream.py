@@ -116,9 +116,10 @@ class RunFiles(LogSink):
             table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
             if self._writer is None:  # what the columns describe: read by compare, no plug-in code run
                 schema = table.schema.with_metadata({SPACE_KEY: self.space})
-                # floats: no dictionary to try, no statistics to gather (nothing reads them): 2.5x faster
+                # no statistics to gather (nothing reads them); dictionary pages kept: a reference that
+                # holds still repeats its values (600 s UR5 run: 6 MB against 18 MB without; ~0.25 µs a row)
                 self._writer = pq.ParquetWriter(self._parts["timeseries.parquet"], schema,
-                                                use_dictionary=False, write_statistics=False)  # fmt: skip
+                                                write_statistics=False)  # fmt: skip
             self._writer.write_table(table.replace_schema_metadata(self._writer.schema.metadata))
         if self._rec is not None:
             k = self.record_every
