@@ -183,6 +183,27 @@ def test_wn_zeta_conflict_suggests_unset(tmp_path):
     assert spec.unset == ("controller.wn", "controller.zeta") and len(expand_cases(spec)) == 24
 
 
+def test_every_shipped_sweep_loads_and_its_cases_validate():
+    from trackctl.sweep.spec import builtin_sweeps_dir
+
+    for path in sorted(builtin_sweeps_dir().glob("*.yaml")):
+        spec = load_sweep(path.stem)
+        validate_cases(spec, expand_cases(spec))
+
+
+def test_the_model_error_sweep_shows_the_error_grow_with_an_unmodelled_payload(tmp_path):
+    """9.5.4 on the UR5: with an exact model the error is the integrator's (< 1e-3 rad); an unmodelled
+    payload the model lacks raises it, the more the heavier (cases of the shipped sweep's grid)."""
+    spec = load_sweep("ur5_model_error").to_mapping()
+    spec["grid"] = {"controller.model_error.payload_mass": [0.0, 1.0, 4.0]}
+    spec.pop("plot")
+    result = run_sweep(spec, out_dir=tmp_path, backend="serial", plots=False)
+    errors = [
+        r["rms_error"] for r in sorted(result.rows, key=lambda r: r["controller.model_error.payload_mass"])
+    ]
+    assert errors[0] < 1e-3 and errors[0] < errors[1] < errors[2] and errors[2] > 10 * errors[0]
+
+
 def test_bad_axis_is_exit_2_before_any_simulation(tmp_path):
     bad = tmp_path / "bad.yaml"
     unset = ["controller.wn", "controller.zeta"]

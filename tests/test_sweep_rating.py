@@ -101,7 +101,7 @@ def test_the_summary_says_plainly_which_case_is_best_and_why(tmp_path):
     text = format_summary(dataclasses.replace(result, rows=rows))
     assert (
         "lowest rms_error 0.2 at controller.kp=1.0 (case c1), within the drive rating (24 V and 12 A peak; "
-        "rating 24 V); 1 ok case(s) out of rating or of unknown rating not considered"
+        "the joints' lowest rating 24 V); 1 ok case(s) out of rating or of unknown rating not considered"
     ) in text
     text = format_summary(dataclasses.replace(result, rows=(row(0, 0.1, False, 30.0),)))
     assert (

@@ -666,7 +666,7 @@ def best_lines(result: SweepResult) -> list[str]:
     if best.feasible is True and best.row is not None:
         row = best.row
         line = (f"  lowest {metric} {float(row[metric]):.4g} at {_at(row, axes)}, within the drive rating "
-                f"({_needs(row)}{_saturated(row)}; rating {_rating(row)})")  # fmt: skip
+                f"({_needs(row)}{_saturated(row)}; the joints' lowest rating {_rating(row)})")  # fmt: skip
         if best.left_out:
             line += f"; {best.left_out} ok case(s) out of rating or of unknown rating not considered"
         return [line]
