@@ -180,3 +180,16 @@ def test_list_names_everything_shipped(cli):
     for stem in (p.stem for p in builtin_scenarios_dir().glob("*.yaml")):
         assert stem in proc.stdout
     assert "ur5" in proc.stdout and "pd" in proc.stdout
+
+
+def test_the_command_leaves_its_objects_to_the_exit_and_a_caller_alone():
+    """As the process (argv from sys.argv) it freezes the GC's objects before exiting; called with
+    arguments (a notebook, a test) it leaves the caller's collector as it was."""
+    code = (
+        "import gc, sys; from trackctl.cli.main import main; "
+        "main(['list']); print(gc.get_freeze_count(), file=sys.stderr); "
+        "sys.argv = ['trackctl', 'list']; main(); print(gc.get_freeze_count(), file=sys.stderr)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    called, process = (int(v) for v in out.stderr.splitlines()[-2:])
+    assert called == 0 and process > 0

@@ -21,6 +21,7 @@ a golden value), 1 unexpected failure.
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import signal
 import sys
@@ -444,6 +445,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.environ.pop(NO_PLUGINS_ENV, None)
         else:
             os.environ[NO_PLUGINS_ENV] = previous
+        if argv is None:
+            # The process ends next. Its last garbage collection would walk every object NumPy, MuJoCo
+            # and pyarrow made (~85 ms, 15 % of a short `trackctl run`): frozen, they are left to the
+            # exit. Threads are still joined, atexit handlers run, modules are torn down as usual.
+            gc.freeze()
 
 
 def _main(args: argparse.Namespace) -> int:
