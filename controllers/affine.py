@@ -12,6 +12,7 @@ one or two calls a tick:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -45,9 +46,14 @@ class TickRows:
 
     BLOCK: ClassVar[int] = 256
 
-    def __init__(self, b: np.ndarray, f: np.ndarray) -> None:
-        """``b`` (m, p) the constant part, ``f`` (ticks, m) the per-tick column."""
+    def __init__(
+        self, b: np.ndarray, f: np.ndarray, blocks: Sequence[tuple[tuple[slice, slice], np.ndarray]] = ()
+    ) -> None:
+        """``b`` (m, p) the constant part, ``f`` (ticks, m) the per-tick column; ``blocks``: other per-tick
+        entries, each ((rows, columns) of B, their values for every tick (ticks, h, w)), in place of
+        B's there."""
         self._f = f
+        self._extra = tuple(blocks)
         self._blocks = np.empty((self.BLOCK, b.shape[0], b.shape[1] + 1))
         self._blocks[:, :, :-1] = b
         self.rows = list(self._blocks)  # the block's matrices (views), made once
@@ -58,10 +64,14 @@ class TickRows:
     def set_constant(self, b: np.ndarray) -> None:
         """Replace B (same shape), e.g. when a payload changes the plant during the run."""
         self._blocks[:, :, :-1] = b
+        if self._extra and self.block >= 0:
+            self.fill(self.block)
 
     def fill(self, k: int) -> None:
-        """Put f's rows of block ``k`` in place."""
+        """Put the per-tick entries of block ``k`` in place: f's rows and the other blocks'."""
         lo = k * self.BLOCK
         hi = min(lo + self.BLOCK, self._f.shape[0])
         self._blocks[: hi - lo, :, -1] = self._f[lo:hi]
+        for (rows, columns), values in self._extra:
+            self._blocks[: hi - lo, rows, columns] = values[lo:hi]
         self.block = k

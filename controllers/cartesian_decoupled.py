@@ -56,12 +56,15 @@ more joints than task rows.
 Torque drives take τ; voltage drives U_a = R_a τ/(k_a·gear) + k_b·gear·q̇ [V]
 (:func:`trackctl.sim.drive.voltage_for_torque`), exact for L_a = 0 below the limits.
 
-Per tick the law takes fifteen calls (eighteen for a redundant arm), each one MuJoCo or NumPy
-call on arrays bound once per block of ticks: J and J̇ by ``mj_jacSite``/``mj_jacDot``, written straight into
+Per tick the law takes fourteen calls (seventeen for a redundant arm), each one MuJoCo or NumPy
+call on arrays bound once per block of ticks: J and J̇ by ``mj_jacSite``/``mj_jacDot``, written
+straight into
 the columns of one block B whose product with the joint velocity gives [J q̇; J̇ q̇; q̇] at once;
-the orientation error from ``mju_subQuat`` of the step's ``site_xquat`` rotated to the world
-frame; Ẍ* − J̇ q̇ = [S | P[i]] u as one product (P = Ẍ_d + K_v Ẋ_d of every tick in the last
-column, :class:`~trackctl.controllers.affine.TickRows`); for a redundant arm the projected
+the orientation error from one ``mju_subQuat`` of the step's ``site_xquat`` and the tick's q_d,
+r(q_d ⊗ q⁻¹) = −R(q_d) r(q_d⁻¹ ⊗ q), whose rotation to the world frame by the known R(q_d) rides in
+the tick's matrix; Ẍ* − J̇ q̇ = [S_i | P[i]] u as one product (P = Ẍ_d + K_v Ẋ_d in the last column,
+the K_p-weighted −R(q_d) in S_i, per tick: :class:`~trackctl.controllers.affine.TickRows`); for a
+redundant arm the projected
 posture torque folded into the one solve with Λ:
 τ = Jᵀ Λ (Ẍ* − J̇ q̇ − J D⁻¹ τ_N) + h + G + F_v + τ_N (the same as above, regrouped);
 and τ = B u, one product over the same vector u that holds every operand (F, h + G, E, J q̇,
@@ -82,7 +85,7 @@ from trackctl.controller import Controller, Law, Plant, Run
 from trackctl.controllers.affine import TickRows
 from trackctl.errors import ConfigError
 from trackctl.sim.plant import joint_viscous_friction
-from trackctl.sim.taskspace import axes, require_task_space
+from trackctl.sim.taskspace import axes, quat_to_mat, require_task_space
 
 PATH = "controller"
 _MIN_PIVOT = 1e-14  # Cholesky pivots below this count as rank loss
@@ -205,7 +208,7 @@ class CartesianDecoupled(Controller):
         site = self.plant.ee_site
         body = int(m.site_bodyid[site])
         q, dq = run.q, run.dq
-        redundant = self.redundant
+        redundant, orientation = self.redundant, self.params.orientation
         # offsets into u (and the columns of B)
         o_bias, o_e = 2 * rows, 2 * rows + n
         o_jq = o_e + rows  # J q̇, J̇ q̇, q̇: the product with q̇
@@ -229,7 +232,7 @@ class CartesianDecoupled(Controller):
         e_pos, e_rot, tail = u[o_e : o_e + 3], u[o_e + 3 : o_jq], u[o_e:]
         # Ẍ* − J̇ q̇ = Ẍ_d + K_v (Ẋ_d − J q̇) + K_p E − J̇ q̇ = [S | P[i]] u[E:]
         s_mat = np.zeros((rows, width - o_e - 1))
-        s_mat[:, :rows] = np.diag(self.kp)
+        s_mat[:3, :3] = np.diag(self.kp[:3])  # the rotation part K_p (−R(q_d)) is the tick's (below)
         s_mat[:, rows : 2 * rows] = -np.diag(self.kv)
         s_mat[:, 2 * rows : 3 * rows] = -np.eye(rows)
         if redundant:  # + τ_N = c_N − k_N q − d_N q̇, and its task share − J D⁻¹ τ_N
@@ -244,13 +247,17 @@ class CartesianDecoupled(Controller):
             null[diag, n + diag] = -stiffness
             null[:, -1] = c_null
             q_part, ns_part, u_null, tn = u[o_q:o_ns], u[o_ns:o_one], u[o_dq:], self._tau_null
-        acc_rows = TickRows(s_mat, table.ddx[:, :rows] + table.dx[:, :rows] * self.kv)
+        rotation = (
+            [((slice(3, 6), slice(3, 6)), -self.kp[3:, None] * quat_to_mat(table.quat))]
+            if orientation
+            else []
+        )
+        acc_rows = TickRows(
+            s_mat, table.ddx[:, :rows] + table.dx[:, :rows] * self.kv, rotation
+        )  # K_p (−R(q_d)) in S_i
         acc_dots, block = acc_rows.dots, TickRows.BLOCK
         x_rows, quat_rows = list(table.x), list(table.quat)
         xpos, xquat = d.site_xpos[site], d.site_xquat[site]
-        xmat = d.site_xmat[site].reshape(3, 3)
-        orientation = self.params.orientation
-        local = np.zeros(3)
         acc, jminv, chol, bias = self._acc, self._jminv, self._chol, d.qfrc_bias
         iterate = self._iterate  # per run: it goes on from block to block
         commands = self.plant.commands
@@ -262,7 +269,7 @@ class CartesianDecoupled(Controller):
         chol_factor, chol_solve, normalize = mujoco.mju_cholFactor, mujoco.mju_cholSolve, mujoco.mju_normalize
         sub_quat, subtract = mujoco.mju_subQuat, np.subtract
         # bound once: ndarray.dot skips np.dot's dispatch
-        dq_dot, xmat_dot, jminv_dot, big_dot = big[:, : o_bias + n].T.dot, xmat.dot, jminv.dot, big.dot
+        dq_dot, jminv_dot, big_dot = big[:, : o_bias + n].T.dot, jminv.dot, big.dot
         null_dot = null.dot if redundant else None
 
         def tick(i: int) -> None:
@@ -270,9 +277,8 @@ class CartesianDecoupled(Controller):
             jac_dot(m, d, jdp, jdr, xpos, body)
             dq_dot(dq, u_dq)  # [J q̇; J̇ q̇; q̇]
             subtract(x_rows[i], xpos, e_pos)
-            if orientation:  # r(q_d ⊗ q⁻¹) = R(q) r(q⁻¹ ⊗ q_d)
-                sub_quat(local, quat_rows[i], xquat)
-                xmat_dot(local, e_rot)
+            if orientation:  # r(q_d⁻¹ ⊗ q); the tick's matrix turns it into K_p r(q_d ⊗ q⁻¹)
+                sub_quat(e_rot, xquat, quat_rows[i])
             # J D⁻¹ and the Cholesky factor of Λ⁻¹ = J D⁻¹ Jᵀ; σ_min by one inverse iteration
             solve_m(m, d, jminv, jac)
             jminv_dot(jac_t, chol)

@@ -32,6 +32,25 @@ def axes(values: tuple[float, ...], rows: int, path: str) -> np.ndarray:
     return np.asarray(values, dtype=float)
 
 
+def quat_to_mat(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (rows, 3, 3) of the unit quaternions ``quat`` (rows, 4) [w, x, y, z]: the
+    formula of MuJoCo's ``mju_quat2Mat``, vectorised over the rows."""
+    w, x, y, z = quat[:, 0], quat[:, 1], quat[:, 2], quat[:, 3]
+    q00, q01, q02, q03 = w * w, w * x, w * y, w * z
+    q11, q12, q13, q22, q23, q33 = x * x, x * y, x * z, y * y, y * z, z * z
+    out = np.empty((quat.shape[0], 3, 3))
+    out[:, 0, 0] = q00 + q11 - q22 - q33
+    out[:, 1, 1] = q00 - q11 + q22 - q33
+    out[:, 2, 2] = q00 - q11 - q22 + q33
+    out[:, 0, 1] = 2 * (q12 - q03)
+    out[:, 0, 2] = 2 * (q13 + q02)
+    out[:, 1, 0] = 2 * (q12 + q03)
+    out[:, 1, 2] = 2 * (q23 - q01)
+    out[:, 2, 0] = 2 * (q13 - q02)
+    out[:, 2, 1] = 2 * (q23 + q01)
+    return out
+
+
 def require_task_space(ee_site: int, model: mujoco.MjModel, dofs: np.ndarray, name: str) -> None:
     """ConfigError unless the robot has an ``ee`` site and every dof is a driven joint."""
     if ee_site < 0:
