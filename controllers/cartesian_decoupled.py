@@ -183,8 +183,8 @@ class CartesianDecoupled(Controller):
 
     # ------------------------------------------------------------------ the law
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is CartesianDecoupled.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         """The law on the run's data at the measured state (module docstring).

@@ -74,8 +74,8 @@ class CartesianPD(Controller):
         self.kv = np.concatenate([gains["kv_position"], gains["kv_orientation"]])[:rows]
         self._gravity_data: tuple[mujoco.MjModel, mujoco.MjData] | None = None
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is CartesianPD.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         table = run.reference

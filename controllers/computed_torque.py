@@ -73,8 +73,8 @@ class ComputedTorque(Controller):
             plant.model, plant.spec, plant.joint_dofs, plant.q0, site=plant.ee_site, error=params.model_error
         )
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is ComputedTorque.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         model = self.model

@@ -47,8 +47,8 @@ class Feedforward(Controller):
             plant.model, plant.spec, plant.joint_dofs, plant.q0, site=plant.ee_site, error=params.model_error
         )
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is Feedforward.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         model, table, n = self.model, run.reference, self.plant.n_joints

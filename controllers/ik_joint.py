@@ -80,7 +80,7 @@ class IKJoint(Controller):
         return self.inner.runs_in_engine()
 
     def blockwise(self) -> bool:
-        return self.inner.blockwise()
+        return type(self).start is IKJoint.start and self.inner.blockwise()
 
     def reset(self) -> None:
         self.inner.reset()

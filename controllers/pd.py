@@ -223,8 +223,8 @@ class PD(Controller):
             f += run.reference.dq * (scale * self.kv)
         return w, f
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is PD.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         if self.onboard is not None:

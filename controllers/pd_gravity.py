@@ -122,8 +122,8 @@ class PDGravity(Controller):
     def runs_in_engine(self) -> bool:
         return self.pd.runs_in_engine()
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is PDGravity.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         """The PD law plus τ_com: from the engine, precomputed (desired state) or from the tick's terms."""

@@ -88,8 +88,8 @@ class PID(Controller):
         self.onboard.edit_spec(spec)
         return True
 
-    def blockwise(self) -> bool:
-        return True  # start binds one block's rows; per-run state is reset in reset()
+    def blockwise(self) -> bool:  # start binds one block's rows; per-run state is reset in reset()
+        return type(self).start is PID.start  # (a subclass with its own start says so itself)
 
     def start(self, run: Run) -> Law:
         """The law on the run's arrays: u = scale·(k_p e + k_v ė) + I, then I ← I + T_c (k_i e + aw)."""

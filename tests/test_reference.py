@@ -4,6 +4,8 @@ trajectory; a Cartesian path converted block by block is the whole conversion; m
 
 from __future__ import annotations
 
+import os
+import signal
 from dataclasses import fields
 
 import numpy as np
@@ -185,6 +187,29 @@ def test_a_controller_with_its_own_start_gets_the_whole_run_unless_it_says_block
     assert run.reference.blocks == 1
     assert run.run().status == "ok" and own.calls == 1
 
+    class SaysSo(OwnStart):
+        def blockwise(self) -> bool:
+            return True
+
+        def start(self, run):
+            self.calls = getattr(self, "calls", 0) + 1
+            rows, out = run.reference.rows, run.command
+
+            def law(j: int) -> None:
+                assert 0 <= j < rows
+                out[:] = 0.0
+
+            return law
+
+    says = SaysSo(None, sim.controller.plant)
+    assert _with(sim, says).run().status == "ok" and says.calls == -(-sim.n_ticks // BLOCK) > 1
+
+    class MyPD(type(sim.controller)):  # a built-in's subclass with a start of its own: one block again
+        def start(self, run):
+            return super().start(run)
+
+    assert not MyPD(sim.controller.params, sim.controller.plant).blockwise()
+
 
 def test_an_engine_law_on_a_block_is_refused_naming_the_declaration() -> None:
     class Engine(Controller):
@@ -210,19 +235,25 @@ def test_a_law_that_raises_at_the_first_tick_fails_the_run_with_no_rows() -> Non
     assert outcome.status == "failed" and outcome.log.rows == 0 and outcome.log.ee_des is not None
 
 
-def test_ctrl_c_while_a_block_is_sent_sends_it_once() -> None:
+@pytest.mark.parametrize("when", ["before", "after"])
+def test_ctrl_c_while_a_block_is_sent_sends_it_once(when: str) -> None:
+    """A Ctrl-C that comes while a block goes to the sink (before or after the sink stores it) stops the
+    run after the block: every tick once, none lost, none twice."""
+
     class Interrupting(Collect):
         raised = False
 
         def add(self, log, first):
+            signal_now = first > 0 and not self.raised
+            if signal_now and when == "before":
+                os.kill(os.getpid(), signal.SIGINT)
             super().add(log, first)
-            if first > 0 and not self.raised:
-                self.raised = True
-                raise KeyboardInterrupt  # after the sink took the second block
+            if signal_now and when == "after":
+                os.kill(os.getpid(), signal.SIGINT)
+            self.raised = self.raised or signal_now
 
     sim = build_simulation(load_scenario("ur5_quintic_pd", {**FAST, "sim.duration": 0.3}), block_ticks=BLOCK)
-    sink = Interrupting()
-    outcome = sim.run(sink=sink)
+    outcome = sim.run(sink=Interrupting())
     assert outcome.status == "interrupted"
     ticks = np.round(outcome.log.time / sim.control_period).astype(int)
     np.testing.assert_array_equal(ticks, np.arange(len(ticks)))  # every tick once, in order

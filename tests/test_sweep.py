@@ -192,16 +192,28 @@ def test_every_shipped_sweep_loads_and_its_cases_validate():
 
 
 def test_the_model_error_sweep_shows_the_error_grow_with_an_unmodelled_payload(tmp_path):
-    """9.5.4 on the UR5: with an exact model the error is the integrator's (< 1e-3 rad); an unmodelled
-    payload the model lacks raises it, the more the heavier (cases of the shipped sweep's grid)."""
+    """9.5.4 on the UR5: with an exact model the error is the integrator's (< 1e-3 rad); a payload the
+    plant carries and the model lacks raises it, the more the heavier (cases of the shipped sweep)."""
     spec = load_sweep("ur5_model_error").to_mapping()
-    spec["grid"] = {"controller.model_error.payload_mass": [0.0, 1.0, 4.0]}
+    spec["grid"] = {"controller.model_error.mass_scale": [1.0]}
+    spec["cases"] = [c for c in spec["cases"] if c["robot.payload_mass"] in (0.0, 1.0, 4.0)]
+    assert all(c["robot.payload_mass"] == c["controller.model_error.payload_mass"] for c in spec["cases"])
     spec.pop("plot")
     result = run_sweep(spec, out_dir=tmp_path, backend="serial", plots=False)
-    errors = [
-        r["rms_error"] for r in sorted(result.rows, key=lambda r: r["controller.model_error.payload_mass"])
-    ]
+    errors = [r["rms_error"] for r in sorted(result.rows, key=lambda r: r["robot.payload_mass"])]
     assert errors[0] < 1e-3 and errors[0] < errors[1] < errors[2] and errors[2] > 10 * errors[0]
+
+
+def test_an_axis_that_follows_x_and_hue_leaves_their_plots_as_they_are(tmp_path):
+    """A case that sets two keys together (a payload on the plant and in the model) is still plotted as
+    a line per hue over x, not as scatters of every axis."""
+    from trackctl.sweep.plots import plan_plots
+
+    rows = [{"s": s, "m": m, "m2": m, "rms_error": s * m} for s in (1.0, 2.0, 3.0) for m in (0.0, 1.0)]
+    kinds = {(j.kind, j.x, j.other) for j in plan_plots(rows, ["s", "m", "m2"], tmp_path, x="s", hue="m")}
+    assert kinds == {("heatmap", "s", "m"), ("line", "s", "m")}
+    kinds = {(j.kind, j.x) for j in plan_plots(rows, ["s", "m", "m2"], tmp_path)}  # no x, hue given
+    assert kinds == {("scatter", "s"), ("scatter", "m"), ("scatter", "m2")}
 
 
 def test_bad_axis_is_exit_2_before_any_simulation(tmp_path):

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["PROCESS_ENV", "apply_defaults"]
+__all__ = ["PROCESS_ENV", "THREAD_VARS", "apply_defaults", "missing_defaults"]
 
 #: Each variable's value, where the user has not set it (module docstring).
 PROCESS_ENV = {
@@ -28,11 +28,24 @@ PROCESS_ENV = {
     "MKL_NUM_THREADS": "1",
     "MUJOCO_GL": "disable",
 }
+#: The thread counts, one setting: a user who sets any of them (OpenBLAS reads OPENBLAS_NUM_THREADS
+#: first, then GOTO_NUM_THREADS, then OMP_NUM_THREADS) gets none of the defaults.
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "GOTO_NUM_THREADS")
+
+
+def missing_defaults() -> dict[str, str]:
+    """The variables of :data:`PROCESS_ENV` to set in this environment: the thread counts unless the
+    user set one of :data:`THREAD_VARS`, ``MUJOCO_GL`` unless set."""
+    threads_set = any(var in os.environ for var in THREAD_VARS)
+    return {
+        var: value
+        for var, value in PROCESS_ENV.items()
+        if var not in os.environ and not (threads_set and var in THREAD_VARS)
+    }
 
 
 def apply_defaults() -> list[str]:
-    """Set every variable of :data:`PROCESS_ENV` the environment lacks; return the names set."""
-    added = [var for var in PROCESS_ENV if var not in os.environ]
-    for var in added:
-        os.environ[var] = PROCESS_ENV[var]
-    return added
+    """Set :func:`missing_defaults` in the environment; return the names set."""
+    added = missing_defaults()
+    os.environ.update(added)
+    return list(added)

@@ -142,8 +142,14 @@ def baseline_command(prepared: Prepared, out: Path, rerun: bool) -> list[str]:
 
 
 def environment() -> dict[str, str]:
-    """The commands' environment: this one without ``PYTHONDONTWRITEBYTECODE``."""
-    return {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    """The commands' environment: this one without ``PYTHONDONTWRITEBYTECODE``, with what the
+    ``trackctl`` command sets for itself (:func:`trackctl.environment.missing_defaults`: one BLAS
+    thread, no MuJoCo OpenGL) set for both, so that the script is not timed with a BLAS thread pool
+    trackctl runs without."""
+    from trackctl.environment import missing_defaults
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, **missing_defaults()}
 
 
 # ---------------------------------------------------------------- running one command

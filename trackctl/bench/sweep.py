@@ -241,9 +241,9 @@ def raw_child(argv: Sequence[str]) -> None:
 def raw_loops(n: int, seconds: float, sweep: str) -> list[float]:
     """``n`` raw ``mj_step`` loops of ``sweep``'s model at once, one process each (started together once
     all are ready): the steps per second of each."""
-    from trackctl.sweep.backends import WORKER_ENV
+    from trackctl.environment import missing_defaults
 
-    env = {**WORKER_ENV, **os.environ}  # one BLAS thread, no GL: as a sweep's workers
+    env = {**os.environ, **missing_defaults()}  # one BLAS thread, no GL: as a sweep's workers
     argv = [sys.executable, "-c", _RAW_CHILD, str(seconds), sweep]
     procs = [
         subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)

@@ -447,8 +447,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             os.environ[NO_PLUGINS_ENV] = previous
         if argv is None:
             # The process ends next. Its last garbage collection would walk every object NumPy, MuJoCo
-            # and pyarrow made (~85 ms, 15 % of a short `trackctl run`): frozen, they are left to the
-            # exit. Threads are still joined, atexit handlers run, modules are torn down as usual.
+            # and pyarrow made (50-85 ms, 10-15 % of a short `trackctl run`): frozen, they are left to
+            # the exit. Threads are still joined, atexit handlers run, modules are torn down as usual;
+            # only an object that a reference cycle alone keeps is not finalised (trackctl closes its
+            # files itself, and so must a plug-in).
             gc.freeze()
 
 

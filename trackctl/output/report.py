@@ -283,7 +283,7 @@ def _time_limits(t: np.ndarray, marks: Sequence[float]) -> tuple[float, float]:
 
 def _freeze_ticks(axes: Sequence[Axes], t_limits: tuple[float, float]) -> None:
     """The time plots' view limits and ticks, fixed once: t on ``t_limits`` for all (the t ticks the
-    default locator gives the bottom row), each y on its autoscaled limits with at most 6 round ticks
+    default locator gives the bottom row), each y on its autoscaled limits with 3 to about 6 round ticks
     (:data:`_Y_TICKS`).
 
     The picture is that of autoscaling and a shared t axis; the draw is cheaper. A locator returns
@@ -311,7 +311,7 @@ def _freeze_ticks(axes: Sequence[Axes], t_limits: tuple[float, float]) -> None:
         ax.yaxis.set_major_locator(FixedLocator(_in_view(_Y_TICKS.tick_values(*y_limits), y_limits)))
 
 
-#: The y ticks of a time plot: 3 to 6, on steps of 1, 2 or 5 (matplotlib's default gives 7–9 on these
+#: The y ticks of a time plot: 3 to about 6, on steps of 1, 2 or 5 (matplotlib's default gives 7–9 on these
 #: small axes). Each tick is artists to make and text to lay out: a fresh process's report, matplotlib's
 #: import included, takes 1.48 s instead of 1.55 s (UR5) and 1.50 s instead of 1.66 s (Panda).
 _Y_TICKS = MaxNLocator(nbins=5, steps=[1, 2, 5, 10], min_n_ticks=3)

@@ -31,9 +31,12 @@ from __future__ import annotations
 import ctypes
 import dataclasses
 import inspect
+import signal
+import threading
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -343,12 +346,15 @@ class Simulation:
         refresh = self._refresh(run, plan)
         self.controller.reset()
         law = self.controller.start(run)
-        if isinstance(law, EngineTable) and block.rows != self.n_ticks:
-            raise ConfigError(
+        if (
+            isinstance(law, EngineTable)
+            and self.controller.blockwise()
+            and not self.controller.runs_in_engine()
+        ):
+            raise ConfigError(  # (one that is not blockwise gets the whole run: its table fits)
                 "controller.type",
-                f"{type(self.controller).__qualname__}.start returned an EngineTable for a block of "
-                f"{block.rows} of the run's {self.n_ticks} ticks: a law inside the engine declares "
-                "runs_in_engine() -> True (it then gets the whole run)",
+                f"{type(self.controller).__qualname__}.start returned an EngineTable, which needs the "
+                "whole run: a law inside the engine declares runs_in_engine() -> True",
             )
         if isinstance(law, EngineTable):
             hooks = [h.kind for h in (*self._sensors, *self._actuation, *self._monitors)]
@@ -638,7 +644,6 @@ class Simulation:
 
         done, i = 0, 0
         diverged = interrupted = stepping = False  # stepping: in the ticks (tick i is not done)
-        sending: int | None = None  # the rows of a block being sent (a Ctrl-C then: they are sent)
         failure, culprit = "", ""
         offset = 0  # the tick of the law's row 0 (its block's first)
         start = time.perf_counter()
@@ -682,18 +687,17 @@ class Simulation:
                 if logging and last - base >= max(log_block, 2) and last < rows:
                     # a block is full: all but the last tick (whose drive torque comes with the next
                     # row) to the sink; that tick's row starts the buffer again
-                    sending = last - 1 - base
-                    emit(sending)
-                    shift(sending)
-                    sending = None
+                    with _interrupts_held() as held:  # the block reaches the sink whole or not at all
+                        emit(last - 1 - base)
+                        shift(last - 1 - base)
+                    if held:
+                        raise KeyboardInterrupt
                 first = last
         except _SinkFailed as failed:
             self._logged = None
             raise failed.error from None
         except KeyboardInterrupt:  # Ctrl-C (or SIGTERM, which the CLI turns into it): keep what was done
             done, interrupted = i if stepping else done, True
-            if sending is not None:  # in the sink's hands already: not sent again
-                shift(sending)
             self._dist_acc[:] = 0.0
         except Exception as exc:  # the law (a plug-in's own code) or a hook raised: the run ends here
             done = i if stepping else done  # (a block's start that raised: every tick before it ran)
@@ -704,7 +708,9 @@ class Simulation:
         self._logged = None
         wall = time.perf_counter() - start - aside[0]  # the loop's own: stepping, the law, logging rows
         if logging:
-            emit(done - base)
+            with _interrupts_held() as held:
+                emit(done - base)
+            interrupted = interrupted or bool(held)  # the run's end: it stops here all the same
         outcome = Outcome(sink.log() if logging else self._log(done, None), done * substeps, wall)
         if interrupted:
             outcome.interrupted_time = float(self.times[done]) if done < rows else float(d.time)
@@ -873,6 +879,26 @@ class Simulation:
             if probe.raw != clear:
                 return i + 1
         return last
+
+
+@contextmanager
+def _interrupts_held() -> Iterator[list[int]]:
+    """Ctrl-C and SIGTERM held while the body runs (in the main thread): the signals that came are in
+    the list it gives, for the caller to act on after. A block is then sent to the sink whole or not at
+    all (an interrupt inside a parquet row group would leave half of it, and the rest sent again)."""
+    held: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield held
+        return
+    previous = {s: signal.signal(s, lambda signum, _frame: held.append(signum)) for s in _HELD_SIGNALS}
+    try:
+        yield held
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+
+
+_HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class _SinkFailed(Exception):

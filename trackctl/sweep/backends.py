@@ -42,7 +42,7 @@ from multiprocessing.connection import Connection, wait
 from types import TracebackType
 from typing import Any, Protocol
 
-from trackctl.environment import PROCESS_ENV
+from trackctl.environment import PROCESS_ENV, missing_defaults
 from trackctl.errors import ConfigError, TrackctlError
 from trackctl.sweep.cases import (
     Estimate,
@@ -173,9 +173,8 @@ def _worker_env() -> Iterator[None]:
     compete for the same cores. The variables are read when a child imports numpy and
     mujoco, so they are set while it is started.
     """
-    added = [var for var in WORKER_ENV if var not in os.environ]
-    for var in added:
-        os.environ[var] = WORKER_ENV[var]
+    added = missing_defaults()
+    os.environ.update(added)
     try:
         yield
     finally:

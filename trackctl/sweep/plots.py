@@ -736,8 +736,16 @@ def plan_plots(
     x: str | None = None,
     hue: str | None = None,
 ) -> list[PlotJob]:
-    """The plots that fit the varied axes (none if nothing varies), in the order they are listed."""
+    """The plots that fit the varied axes (none if nothing varies), in the order they are listed.
+
+    With ``x`` and ``hue`` given, an axis that follows them (a case set both a plant's payload and the
+    model's, say) does not count: when each (x, hue) pair is one row, the plots are those of x and hue.
+    """
     varied = varied_axes(rows, axes)
+    if x in varied and hue in varied and x != hue and len(varied) > 2:
+        pairs = [(r.get(x), r.get(hue)) for r in rows]
+        if len(set(pairs)) == len(pairs):
+            varied = [x, hue]
     if x is not None and x in varied:
         varied.remove(x)
         varied.insert(0, x)
