@@ -591,7 +591,8 @@ def _as_series(key: str, value: npt.ArrayLike, n: int) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != (n,):
         raise ValueError(f"column {key!r} must have shape ({n},), got {arr.shape}")
-    return np.where(np.isinf(arr), np.nan, arr)
+    infinite = np.isinf(arr)
+    return np.where(infinite, np.nan, arr) if infinite.any() else arr  # (the column itself: read only)
 
 
 @dataclass(frozen=True)
