@@ -196,6 +196,16 @@ def test_scalar_values_round_trip(tiny_file: Path, tiny_model: mujoco.MjModel) -
     assert non_null(tables["/joints/2_elbow/err"], "SeriesLines:names") == [["elbow"]]
 
 
+def test_scalar_columns_are_encoded_as_rerun_encodes_them() -> None:
+    """The recording builds its Scalars columns itself (no copy): they equal rerun's own encoding."""
+    for values in (np.linspace(-1.0, 1.0, 7), np.array([1.0, np.nan, 3.0]), np.arange(6.0)[::2], np.zeros(0)):
+        ours, theirs = recording.scalar_array(values), rr.components.ScalarBatch(values).as_arrow_array()
+        assert ours.type == theirs.type and ours.null_count == theirs.null_count == 0
+        assert (
+            ours.to_numpy(zero_copy_only=False).tobytes() == theirs.to_numpy(zero_copy_only=False).tobytes()
+        )
+
+
 def test_body_poses_follow_qpos(tiny_file: Path, tiny_model: mujoco.MjModel) -> None:
     """Each body has one world pose per sample, equal to MuJoCo's forward kinematics."""
     _, _, q = tiny_run(tiny_model)
