@@ -116,10 +116,14 @@ class RunFiles(LogSink):
             table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
             if self._writer is None:  # what the columns describe: read by compare, no plug-in code run
                 schema = table.schema.with_metadata({SPACE_KEY: self.space})
-                # no statistics to gather (nothing reads them); dictionary pages kept: a reference that
-                # holds still repeats its values (600 s UR5 run: 6 MB against 18 MB without; ~0.25 µs a row)
-                self._writer = pq.ParquetWriter(self._parts["timeseries.parquet"], schema,
-                                                write_statistics=False)  # fmt: skip
+                # No statistics to gather (nothing reads them). Dictionary pages, given up for a column
+                # chunk past 8 KB of them: a run that holds still repeats its values (300 s UR5 run:
+                # 3.6 MB against 9.8 MB without), and a moving one's distinct values go plain after
+                # 1024 of them (5 s: 12 ms against 18 ms with pyarrow's 1 MB limit, 7.7 ms without).
+                self._writer = pq.ParquetWriter(
+                    self._parts["timeseries.parquet"], schema, write_statistics=False,
+                    dictionary_pagesize_limit=8192,
+                )  # fmt: skip
             self._writer.write_table(table.replace_schema_metadata(self._writer.schema.metadata))
         if self._rec is not None:
             k = self.record_every
