@@ -10,6 +10,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: The sweeps' tests' base scenario: single_joint_step with explicit gains, short (a case runs in ~20 ms).
+SWEEP_BASE = {
+    "name": "sj",
+    "robot": {"model": "single_joint"},
+    "sim": {"duration": 0.2},
+    "trajectory": {"type": "step", "from": [0.0], "to": [1.0], "at": 0.02},
+    "controller": {"type": "pd", "kp": 10.0, "kv": 0.5},
+    "output": {"rerun": False},
+}
+
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     """Run ``python -m trackctl ARGS`` and capture its output."""

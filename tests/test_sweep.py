@@ -14,7 +14,7 @@ from typing import Any
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from conftest import ROOT, run_cli
+from conftest import ROOT, SWEEP_BASE, run_cli
 from pictures import saved_figures
 
 from trackctl.errors import ConfigError
@@ -23,14 +23,7 @@ from trackctl.sweep import backends as sweep_backends
 from trackctl.sweep.runner import axis_units, run_sweep, validate_cases
 from trackctl.sweep.spec import TIMING_COLUMNS, expand_cases, load_sweep, parse_sweep
 
-BASE = {  # single_joint_step with explicit gains, short: every case runs in ~20 ms
-    "name": "sj",
-    "robot": {"model": "single_joint"},
-    "sim": {"duration": 0.2},
-    "trajectory": {"type": "step", "from": [0.0], "to": [1.0], "at": 0.02},
-    "controller": {"type": "pd", "kp": 10.0, "kv": 0.5},
-    "output": {"rerun": False},
-}
+BASE = SWEEP_BASE
 GRID = {"name": "grid", "base": BASE, "grid": {"controller.kp": [5.0, 20.0], "controller.kv": [0.25, 1.0]}}
 DIVERGING = {
     "controller.kp": 1e6,

@@ -13,7 +13,7 @@ from typing import Any
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from conftest import run_cli
+from conftest import SWEEP_BASE, run_cli
 
 from trackctl.errors import TrackctlWarning
 from trackctl.sweep import backends as sweep_backends
@@ -22,14 +22,7 @@ from trackctl.sweep.plots import PlotJob
 from trackctl.sweep.plotter import PlotRequest, Plotters
 from trackctl.sweep.runner import JOURNAL_FILE, run_sweep
 
-BASE = {  # every case runs in ~20 ms
-    "name": "sj",
-    "robot": {"model": "single_joint"},
-    "sim": {"duration": 0.2},
-    "trajectory": {"type": "step", "from": [0.0], "to": [1.0], "at": 0.02},
-    "controller": {"type": "pd", "kp": 10.0, "kv": 0.5},
-    "output": {"rerun": False},
-}
+BASE = SWEEP_BASE
 LINE = {"name": "line", "base": BASE, "grid": {"controller.kp": [5.0, 10.0, 20.0]},
         "plot": {"metrics": ["rms_error", "peak_voltage"]}}  # fmt: skip
 needs_ray = pytest.mark.skipif(

@@ -7,19 +7,13 @@ import dataclasses
 
 import numpy as np
 import pyarrow.parquet as pq
+from conftest import SWEEP_BASE
 
 from trackctl.sim.drive import DriveConfig
 from trackctl.sweep.cases import rating_columns
 from trackctl.sweep.runner import best_case, format_summary, run_sweep
 
-BASE = {
-    "name": "sj",
-    "robot": {"model": "single_joint"},
-    "sim": {"duration": 0.2},
-    "trajectory": {"type": "step", "from": [0.0], "to": [1.0], "at": 0.02},
-    "controller": {"type": "pd", "kp": 10.0, "kv": 0.5},
-    "output": {"rerun": False},
-}
+BASE = SWEEP_BASE
 
 
 def series(**peaks: tuple[float, float]) -> dict[str, np.ndarray]:

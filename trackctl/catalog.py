@@ -157,25 +157,14 @@ def controllers() -> list[ControllerInfo]:
     """:func:`trackctl.plugins.available` (the rows of ``trackctl list``), the built-ins read from their
     source; installed plug-ins, and a built-in not in the form read here, imported as there."""
     from trackctl import plugins
-    from trackctl.errors import ConfigError
     from trackctl.plugins import ControllerInfo
 
-    builtin = plugins._builtin()
-    rows = [(name, target, "built-in") for name, target in builtin.items()]
-    rows += [
-        (name, target, dist) for name, (target, dist) in plugins.entry_points().items() if name not in builtin
-    ]
     out = []
-    for name, target, origin in sorted(rows):
+    for name, target, origin in plugins.listed():
         static = _static_row(target) if origin == "built-in" else None
-        if static is not None:
-            out.append(ControllerInfo(name, target, origin, *static))
-            continue
-        try:
-            cls = plugins.resolve(name)
-        except ConfigError as exc:
-            out.append(ControllerInfo(name, target, origin, "", f"(cannot load: {exc.message})"))
-            continue
-        summary = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-        out.append(ControllerInfo(name, target, origin, cls.space, summary))
+        out.append(
+            ControllerInfo(name, target, origin, *static)
+            if static is not None
+            else plugins.imported_info(name, target, origin)
+        )
     return out

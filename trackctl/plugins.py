@@ -244,19 +244,26 @@ def join_type(path: str) -> str:
     return f"{path}.type"
 
 
+def listed() -> list[tuple[str, str, str]]:
+    """The names ``trackctl list`` shows, sorted: (name, ``module:Class``, origin) of the built-ins
+    (origin ``built-in``) and of the installed plug-ins not shadowing one (origin: their package)."""
+    builtin = _builtin()
+    rows = [(name, target, "built-in") for name, target in builtin.items()]
+    rows += [(name, target, dist) for name, (target, dist) in entry_points().items() if name not in builtin]
+    return sorted(rows)
+
+
+def imported_info(name: str, target: str, origin: str) -> ControllerInfo:
+    """One row of ``trackctl list`` from the imported class (its space and its docstring's first line),
+    or the reason it cannot be loaded."""
+    try:
+        cls = resolve(name)
+    except ConfigError as exc:
+        return ControllerInfo(name, target, origin, "", f"(cannot load: {exc.message})")
+    summary = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
+    return ControllerInfo(name, target, origin, cls.space, summary)
+
+
 def available() -> list[ControllerInfo]:
     """Built-in and installed controllers with their space and summary (``trackctl list``)."""
-    out = []
-    rows = [(name, target, "built-in") for name, target in _builtin().items()]
-    rows += [
-        (name, target, dist) for name, (target, dist) in entry_points().items() if name not in _builtin()
-    ]
-    for name, target, origin in sorted(rows):
-        try:
-            cls = resolve(name)
-        except ConfigError as exc:
-            out.append(ControllerInfo(name, target, origin, "", f"(cannot load: {exc.message})"))
-            continue
-        summary = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-        out.append(ControllerInfo(name, target, origin, cls.space, summary))
-    return out
+    return [imported_info(*row) for row in listed()]

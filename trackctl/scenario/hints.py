@@ -48,6 +48,16 @@ class RangeViolation:
         )
 
 
+def _limits(model: mujoco.MjModel, name: str) -> tuple[float, float, float] | None:
+    """A limited joint's ``jnt_range`` and the tolerance that keeps a reference ending on a limit
+    (1e-9 of the range); None for a joint without limits (or not in the model)."""
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+    if jid < 0 or not model.jnt_limited[jid]:
+        return None
+    low, high = (float(v) for v in model.jnt_range[jid])
+    return low, high, 1e-9 * max(high - low, 1.0)
+
+
 def range_violations(
     model: mujoco.MjModel, joint_names: Sequence[str], times: np.ndarray, q_ref: np.ndarray
 ) -> list[RangeViolation]:
@@ -55,11 +65,10 @@ def range_violations(
     it does (sorted by time). A tolerance of 1e-9 of the range keeps a reference that ends on a limit."""
     out = []
     for j, name in enumerate(joint_names):
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0 or not model.jnt_limited[jid]:
+        limits = _limits(model, name)
+        if limits is None:
             continue
-        low, high = (float(v) for v in model.jnt_range[jid])
-        slack = 1e-9 * max(high - low, 1.0)
+        low, high, slack = limits
         outside = np.flatnonzero((q_ref[:, j] < low - slack) | (q_ref[:, j] > high + slack))
         if outside.size:
             k = int(outside[0])
@@ -77,11 +86,10 @@ def reference_range_violations(
         return []
     found: dict[str, RangeViolation] = {}
     for j, name in enumerate(joint_names):
-        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if jid < 0 or not model.jnt_limited[jid]:
+        limits = _limits(model, name)
+        if limits is None:
             continue
-        low, high = (float(v) for v in model.jnt_range[jid])
-        slack = 1e-9 * max(high - low, 1.0)
+        low, high, slack = limits
         low_q, high_q = reference.q_min[:, j], reference.q_max[:, j]
         leaving = np.flatnonzero((low_q < low - slack) | (high_q > high + slack))
         if leaving.size:

@@ -55,7 +55,7 @@ from trackctl.sweep.cases import (
     warm_up,
 )
 from trackctl.sweep.plots import PlotJob
-from trackctl.sweep.plotter import PlotOutcome, PlotRequest, Plotters, draw_here
+from trackctl.sweep.plotter import PlotOutcome, PlotRequest, Plotters, draw_here, end_process
 from trackctl.sweep.spec import Case
 
 OnRow = Callable[[dict[str, Any]], None]
@@ -248,14 +248,7 @@ class LocalPool:
                 with contextlib.suppress(BrokenPipeError, OSError):
                     worker.conn.send(None)
         for worker in self._pool:
-            worker.process.join(timeout=5.0 if graceful else 0.0)
-            if worker.process.is_alive():
-                worker.process.terminate()
-                worker.process.join(timeout=2.0)
-            if worker.process.is_alive():
-                worker.process.kill()
-                worker.process.join()
-            worker.conn.close()
+            end_process(worker.process, worker.conn, grace=5.0 if graceful else 0.0)
         self._pool.clear()
 
     def _spare_cpus(self) -> int:

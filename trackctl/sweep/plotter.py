@@ -111,6 +111,19 @@ class _Plotter:
     job: int | None = None  # index of the job being drawn
 
 
+def end_process(process: Any, conn: Connection, grace: float) -> None:
+    """Wait up to ``grace`` seconds for a child that was told to stop, then terminate it (and kill it
+    if it still lives 2 s later); close its pipe. (The sweep's workers end the same way.)"""
+    process.join(timeout=grace)
+    if process.is_alive():
+        process.terminate()
+        process.join(timeout=2.0)
+    if process.is_alive():
+        process.kill()
+        process.join()
+    conn.close()
+
+
 class Plotters:
     """Plotting processes of a multiprocessing context (the pool's fork server), started on demand."""
 
@@ -205,12 +218,5 @@ class Plotters:
             with contextlib.suppress(BrokenPipeError, OSError):
                 plotter.conn.send(None)
         for plotter in self._procs:
-            plotter.process.join(timeout=2.0)
-            if plotter.process.is_alive():
-                plotter.process.terminate()
-                plotter.process.join(timeout=2.0)
-            if plotter.process.is_alive():
-                plotter.process.kill()
-                plotter.process.join()
-            plotter.conn.close()
+            end_process(plotter.process, plotter.conn, grace=2.0)
         self._procs.clear()
