@@ -54,6 +54,8 @@ from trackctl.sim.log import BLOCK_TICKS, Collect, Log, LogSink
 from trackctl.sim.poses import site_path, site_pose
 from trackctl.sim.robot import Robot
 
+QUIET_CHUNK = 1024  # ticks a chunk of the loop when nobody is given progress reports
+
 
 @dataclass
 class Outcome:
@@ -269,8 +271,8 @@ class Simulation:
         1/200 of the run (a live view reads them with :meth:`log_rows`). The log goes to ``sink`` in
         blocks of at most :data:`~trackctl.sim.log.BLOCK_TICKS` ticks as the run goes (default
         :class:`~trackctl.sim.log.Collect`: the whole log); the outcome holds ``sink.log()``.
-        ``log=False`` skips the per-tick logging (the outcome's log then has the reference and zeros):
-        only for measuring what logging costs (``trackctl bench``).
+        ``log=False`` skips the logging (the outcome's log then has no rows): only for measuring what
+        logging costs (``trackctl bench``).
         """
         self.reset()
         # MuJoCo's default warning handler prints and appends to ./MUJOCO_LOG.TXT; collect
@@ -609,7 +611,10 @@ class Simulation:
         # a tick's drive torque comes with the next row): the buffer holds one block and a chunk.
         ref_block = self.block_ticks  # the law is bound again at every multiple of this
         log_block = min(ref_block, BLOCK_TICKS)
-        chunk = min(max(1, rows // 200), log_block)  # progress reports, and where a block may end
+        # chunks: where progress is reported, and where a block may end; with nobody to report to,
+        # fewer chunk boundaries (each costs ~1 µs of bookkeeping)
+        reported = progress is not None or watch is not None
+        chunk = min(max(1, rows // 200) if reported else QUIET_CHUNK, log_block)
         capacity = min(rows, log_block) + chunk + 1
         arena = self._arena(names + (["sensordata"] if sensed else []), capacity if logging else 0)
         pairs = arena.pairs if logging else []
@@ -711,7 +716,7 @@ class Simulation:
             with _interrupts_held() as held:
                 emit(done - base)
             interrupted = interrupted or bool(held)  # the run's end: it stops here all the same
-        outcome = Outcome(sink.log() if logging else self._log(done, None), done * substeps, wall)
+        outcome = Outcome(sink.log() if logging else self._log(0, None), done * substeps, wall)
         if interrupted:
             outcome.interrupted_time = float(self.times[done]) if done < rows else float(d.time)
         elif failure:
