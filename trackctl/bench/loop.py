@@ -534,6 +534,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="instead: trackctl run against a hand-written script (trackctl.bench.endtoend)",
     )
+    parser.add_argument(
+        "--targets",
+        action="store_true",
+        help="instead: every figure of the performance issue against its target, in one run "
+        "(trackctl.bench.targets, ~10 min; --quick ~3 min)",
+    )
 
 
 def settings(args: argparse.Namespace) -> tuple[int, int]:

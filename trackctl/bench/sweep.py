@@ -26,7 +26,7 @@ Two parts, one run:
    (``other CPU``): on a shared or virtual machine, runs with a large value are not comparable.
 
 The module imports only the standard library at its top: its helpers run as the child processes of
-part 1 (:func:`cli_child`, :func:`raw_child`) and must not cost the measured command anything extra.
+part 1 (:mod:`trackctl.bench.children`) and must not cost the measured command anything extra.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -160,29 +161,8 @@ def _physics(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 # ---------------------------------------------------------------- part 1: the whole command
 
 
-def cli_child(argv: Sequence[str]) -> int:
-    """``trackctl ARGV`` in this process (a child of :func:`whole_command`), the sweep's
-    :attr:`~trackctl.sweep.runner.SweepResult.timings` written to the JSON file ``argv[0]``."""
-    import trackctl.sweep.runner as runner
-    from trackctl.cli.main import main as cli_main
-
-    path, rest = argv[0], list(argv[1:])
-    real = runner.run_sweep
-    found: dict[str, Any] = {}
-
-    def timed(*args: Any, **kwargs: Any) -> Any:
-        result = real(*args, **kwargs)
-        found.update(result.timings, n_cases=len(result.rows), plots=len(result.plots))
-        return result
-
-    runner.run_sweep = timed
-    code = cli_main(rest)
-    Path(path).write_text(json.dumps(found), encoding="utf-8")
-    return code
-
-
-_CLI_CHILD = "import sys; from trackctl.bench.sweep import cli_child; sys.exit(cli_child(sys.argv[1:]))"
-_RAW_CHILD = "import sys; from trackctl.bench.sweep import raw_child; raw_child(sys.argv[1:])"
+_CLI_CHILD = "import sys; from trackctl.bench.children import cli_child; sys.exit(cli_child(sys.argv[1:]))"
+_RAW_CHILD = "import sys; from trackctl.bench.children import raw_child; raw_child(sys.argv[1:])"
 
 
 def run_command(sweep: str, workers: int, out: Path) -> dict[str, Any]:
@@ -203,39 +183,6 @@ def run_command(sweep: str, workers: int, out: Path) -> dict[str, Any]:
     found["other_cpu_s"] = other  # what other processes used meanwhile: > ~10 % of the wall time, disturbed
     found["stderr"] = proc.stderr.strip()
     return found
-
-
-def raw_child(argv: Sequence[str]) -> None:
-    """A raw ``mj_step`` loop of the model of sweep ``argv[1]``'s first case (a child of
-    :func:`raw_loops`), constant controls: build it, say ``ready``, wait for a line on stdin, then step
-    for ``argv[0]`` seconds and print the steps per second."""
-    import mujoco
-
-    from trackctl.scenario.build import build_robot
-    from trackctl.scenario.schema import apply_overrides, parse_scenario
-    from trackctl.sweep.spec import expand_cases, load_sweep, unset_keys
-
-    seconds, sweep = float(argv[0]), load_sweep(argv[1])
-    case = expand_cases(sweep)[0]
-    scenario = parse_scenario(apply_overrides(unset_keys(sweep.base, sweep.unset), case.overrides),
-                              sweep.base_source)  # fmt: skip
-    model = build_robot(scenario).model
-    data = mujoco.MjData(model)
-    step = mujoco.mj_step
-    for _ in range(2000):  # warm: caches, the interpreter's specialisation
-        step(model, data)
-    print("ready", flush=True)
-    sys.stdin.readline()
-    steps, start = 0, time.perf_counter()
-    end = start + seconds
-    while True:
-        for _ in range(500):
-            step(model, data)
-        steps += 500
-        now = time.perf_counter()
-        if now >= end:
-            break
-    print(f"{steps / (now - start):.1f}", flush=True)
 
 
 def raw_loops(n: int, seconds: float, sweep: str) -> list[float]:
@@ -272,33 +219,95 @@ def _median(values: Sequence[float]) -> float:
     return statistics.median(values) if values else float("nan")
 
 
+@dataclass
+class CommandRuns:
+    """Part 1's samples: per worker count, each command's wall time and the sweep's timings (one dict
+    per repeat, :func:`run_command`); per repeat, the raw loop's steps per second alone and of each of
+    two at once, and the other processes' CPU time during the raw loops."""
+
+    sweep: str
+    runs: dict[int, list[dict[str, Any]]] = field(default_factory=lambda: {1: [], 2: []})
+    alone: list[float] = field(default_factory=list)
+    pairs: list[list[float]] = field(default_factory=list)
+    raw_other: list[float] = field(default_factory=list)
+
+    @property
+    def limits(self) -> list[float]:
+        """The host's parallel limit per repeat: two raw loops' throughput over one's."""
+        return [sum(p) / a for p, a in zip(self.pairs, self.alone, strict=True)]
+
+    def quiet(self, raw_seconds: float) -> list[int]:
+        """The repeats in which nothing else took more than 10 % of one CPU (commands and raw loops)."""
+        return [i for i in range(len(self.alone))
+                if all(self.runs[w][i]["other_cpu_s"] <= 0.1 * self.runs[w][i]["wall_s"] for w in self.runs)
+                and self.raw_other[i] <= 0.1 * 4 * raw_seconds]  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Speedups:
+    """Part 1's figures over some repeats (medians)."""
+
+    command: float  # whole command, 2 workers over 1 (target >= COMMAND_TARGET)
+    cases: float  # case execution, 2 workers over 1
+    limit: float  # two raw mj_step loops over one
+    fixed: dict[int, float]  # [s] wall time - case execution, per worker count
+
+    @property
+    def share(self) -> float:
+        """Case execution's speed-up over the host limit (target >= LIMIT_TARGET)."""
+        return self.cases / self.limit
+
+
+def measure_command(sweep: str, repeats: int, raw_seconds: float, settle: float,
+                    report: bool = True) -> CommandRuns:  # fmt: skip
+    """Part 1's measurements (module docstring): ``repeats`` interleaved runs of the whole command at 1
+    and 2 workers, each repeat followed by the raw loops alone and two at once."""
+    found = CommandRuns(sweep)
+    with tempfile.TemporaryDirectory(prefix="trackctl-bench-") as tmp:
+        for repeat in range(repeats):
+            _settle(settle)  # each repeat starts on an idle machine (or after ``settle`` s of waiting)
+            order = (1, 2) if repeat % 2 == 0 else (2, 1)
+            for workers in order:
+                out = Path(tmp) / f"{repeat}-{workers}"
+                found.runs[workers].append(run_command(sweep, workers, out))
+                last = found.runs[workers][-1]
+                if report:
+                    print(f"  repeat {repeat + 1}: --workers {workers}  {last['wall_s']:6.2f} s  (other CPU "
+                          f"{last['other_cpu_s']:.2f} s)", file=sys.stderr)  # fmt: skip
+            others = _others()
+            found.alone.append(raw_loops(1, raw_seconds, sweep)[0])
+            found.pairs.append(raw_loops(2, raw_seconds, sweep))
+            found.raw_other.append(_other_cpu(others, _others()))
+            if report:
+                print(f"  repeat {repeat + 1}: raw mj_step  alone {found.alone[-1]:,.0f}/s, two at once "
+                      f"{sum(found.pairs[-1]):,.0f}/s  (other CPU {found.raw_other[-1]:.2f} s)",
+                      file=sys.stderr)  # fmt: skip
+    return found
+
+
+def speedups(found: CommandRuns, which: Sequence[int] | None = None) -> Speedups:
+    """The medians over the repeats ``which`` (default: all): speed-ups, host limit, fixed costs."""
+    runs, limits = found.runs, found.limits
+    which = range(len(limits)) if which is None else which
+    med = {w: {k: _median([runs[w][i][k] for i in which if k in runs[w][i]]) for k in ("wall_s", "cases_s")}
+           for w in runs}  # fmt: skip
+    return Speedups(
+        command=med[1]["wall_s"] / med[2]["wall_s"],
+        cases=med[1]["cases_s"] / med[2]["cases_s"],
+        limit=_median([limits[i] for i in which]),
+        fixed={w: med[w]["wall_s"] - med[w]["cases_s"] for w in (1, 2)},
+    )
+
+
 def whole_command(args: argparse.Namespace) -> bool:
     """Part 1 (see the module docstring); True if both targets are met."""
     from trackctl.sweep.spec import load_sweep
 
     base = load_sweep(args.sweep).name
-    runs: dict[int, list[dict[str, Any]]] = {1: [], 2: []}
-    alone: list[float] = []
-    pairs: list[list[float]] = []
-    raw_other: list[float] = []
     print(f"## The whole command: trackctl sweep {args.sweep} --quiet --workers 1 | 2, "
           f"{args.command_repeats} runs each, interleaved\n")  # fmt: skip
-    with tempfile.TemporaryDirectory(prefix="trackctl-bench-") as tmp:
-        for repeat in range(args.command_repeats):
-            _settle(args.settle)  # each repeat starts on an idle machine (or after --settle s of waiting)
-            order = (1, 2) if repeat % 2 == 0 else (2, 1)
-            for workers in order:
-                out = Path(tmp) / f"{repeat}-{workers}"
-                runs[workers].append(run_command(args.sweep, workers, out))
-                last = runs[workers][-1]
-                print(f"  repeat {repeat + 1}: --workers {workers}  {last['wall_s']:6.2f} s  (other CPU "
-                      f"{last['other_cpu_s']:.2f} s)", file=sys.stderr)  # fmt: skip
-            others = _others()
-            alone.append(raw_loops(1, args.raw_seconds, args.sweep)[0])
-            pairs.append(raw_loops(2, args.raw_seconds, args.sweep))
-            raw_other.append(_other_cpu(others, _others()))
-            print(f"  repeat {repeat + 1}: raw mj_step  alone {alone[-1]:,.0f}/s, two at once "
-                  f"{sum(pairs[-1]):,.0f}/s  (other CPU {raw_other[-1]:.2f} s)", file=sys.stderr)  # fmt: skip
+    found = measure_command(args.sweep, args.command_repeats, args.raw_seconds, args.settle)
+    runs = found.runs
     phases = ("wall_s", "cases_s", "validate_s", "pilot_s", "wait_s", "results_s", "plots_s", "total_s")
     med = {w: {k: _median([r[k] for r in runs[w] if k in r]) for k in phases} for w in runs}
     n_cases = runs[1][0]["n_cases"]
@@ -316,23 +325,20 @@ def whole_command(args: argparse.Namespace) -> bool:
         print(
             f"| --workers {w} | {m['wall_s']:.2f} | {every} | {' | '.join(cells)} | {outside:.2f} | {other} |"
         )
-    ratios = [sum(p) / a for p, a in zip(pairs, alone, strict=True)]
-    both = _median([sum(p) for p in pairs])
+    ratios = found.limits
+    both = _median([sum(p) for p in found.pairs])
     print(f"\nraw mj_step loop of {base}'s model, {args.raw_seconds:g} s each, between the sweeps: alone "
-          f"{_median(alone):,.0f} steps/s; two at once {both:,.0f} steps/s in all (two / one per repeat: "
-          f"{', '.join(f'{r:.2f}' for r in ratios)})")  # fmt: skip
+          f"{_median(found.alone):,.0f} steps/s; two at once {both:,.0f} steps/s in all (two / one per "
+          f"repeat: {', '.join(f'{r:.2f}' for r in ratios)})")  # fmt: skip
     print(f"{n_cases} cases; case execution = first case started to last row received (the sweep's timings)")
-    met = _verdicts(runs, ratios, range(len(ratios)), "")
-    # on a shared machine: the repeats in which nothing else took more than 10 % of one CPU
-    quiet = [i for i in range(len(ratios))
-             if all(runs[w][i]["other_cpu_s"] <= 0.1 * runs[w][i]["wall_s"] for w in runs)
-             and raw_other[i] <= 0.1 * 4 * args.raw_seconds]  # fmt: skip
+    met = _verdicts(speedups(found), "")
+    quiet = found.quiet(args.raw_seconds)  # on a shared machine: the repeats nothing else disturbed
     print("other CPU = CPU time other processes on the machine used during each run (shared machine)")
     if 3 <= len(quiet) < len(ratios):
         listed = ", ".join(str(i + 1) for i in quiet)
         print(f"\nquiet repeats only (other processes used < 10 % of one CPU during both commands and the "
               f"raw loops): {len(quiet)} of {len(ratios)}, repeats {listed}")  # fmt: skip
-        _verdicts(runs, ratios, quiet, "quiet ")
+        _verdicts(speedups(found, quiet), "quiet ")
     elif len(quiet) < 3:
         print(
             f"\nonly {len(quiet)} quiet repeat(s) (other processes < 10 % of one CPU): the machine was busy"
@@ -344,24 +350,17 @@ def whole_command(args: argparse.Namespace) -> bool:
     return met
 
 
-def _verdicts(runs: dict[int, list[dict[str, Any]]], ratios: Sequence[float], which: Sequence[int],
-              label: str) -> bool:  # fmt: skip
-    """The medians over the repeats ``which``: fixed costs, the speed-ups, the host limit, the targets."""
-    med = {w: {k: _median([runs[w][i][k] for i in which if k in runs[w][i]]) for k in ("wall_s", "cases_s")}
-           for w in runs}  # fmt: skip
-    command = med[1]["wall_s"] / med[2]["wall_s"]
-    cases = med[1]["cases_s"] / med[2]["cases_s"]
-    limit = _median([ratios[i] for i in which])
-    share = cases / limit
-    fixed = {w: med[w]["wall_s"] - med[w]["cases_s"] for w in (1, 2)}
+def _verdicts(figures: Speedups, label: str) -> bool:
+    """Print the fixed costs, the speed-ups, the host limit and the targets; True if both are met."""
+    fixed = figures.fixed
     print(f"{label}fixed cost (wall time - case execution), medians: 1 worker {fixed[1]:.2f} s, 2 workers "
           f"{fixed[2]:.2f} s")  # fmt: skip
-    met_command, met_limit = command >= COMMAND_TARGET, share >= LIMIT_TARGET
-    print(f"{label}whole-command speed-up 2 vs 1 workers: {command:.2f}× (target >= {COMMAND_TARGET}×: "
-          f"{'met' if met_command else 'NOT met'})")  # fmt: skip
-    print(f"{label}case-execution speed-up 2 vs 1 workers: {cases:.2f}×")
-    print(f"{label}host parallel limit (two raw mj_step loops / one): {limit:.2f}×")
-    print(f"{label}case-execution speed-up / host limit: {share:.2f} (target >= {LIMIT_TARGET}: "
+    met_command, met_limit = figures.command >= COMMAND_TARGET, figures.share >= LIMIT_TARGET
+    print(f"{label}whole-command speed-up 2 vs 1 workers: {figures.command:.2f}× (target >= "
+          f"{COMMAND_TARGET}×: {'met' if met_command else 'NOT met'})")  # fmt: skip
+    print(f"{label}case-execution speed-up 2 vs 1 workers: {figures.cases:.2f}×")
+    print(f"{label}host parallel limit (two raw mj_step loops / one): {figures.limit:.2f}×")
+    print(f"{label}case-execution speed-up / host limit: {figures.share:.2f} (target >= {LIMIT_TARGET}: "
           f"{'met' if met_limit else 'NOT met'})")  # fmt: skip
     return met_command and met_limit
 

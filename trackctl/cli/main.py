@@ -392,6 +392,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """``trackctl bench``: the loop against raw ``mj_step`` (trackctl.bench.loop)."""
     from trackctl.bench.loop import run as bench_run
 
+    if args.targets:  # trackctl.bench.targets
+        from trackctl.bench.targets import from_bench as targets
+
+        return targets(args)
     if args.end_to_end:  # trackctl.bench.endtoend
         from trackctl.bench.endtoend import from_bench
 
