@@ -47,11 +47,16 @@ class TickRows:
     BLOCK: ClassVar[int] = 256
 
     def __init__(
-        self, b: np.ndarray, f: np.ndarray, blocks: Sequence[tuple[tuple[slice, slice], np.ndarray]] = ()
+        self,
+        b: np.ndarray,
+        f: np.ndarray,
+        blocks: Sequence[tuple[tuple[slice, slice], np.ndarray]] = (),
+        vectors: Sequence[np.ndarray] = (),
     ) -> None:
         """``b`` (m, p) the constant part, ``f`` (ticks, m) the per-tick column; ``blocks``: other per-tick
         entries, each ((rows, columns) of B, their values for every tick (ticks, h, w)), in place of
-        B's there."""
+        B's there; ``vectors``: other per-tick arrays (ticks, w) the law reads a row of, kept block by
+        block too (:attr:`vector_rows`)."""
         self._f = f
         self._extra = tuple(blocks)
         self._blocks = np.empty((self.BLOCK, b.shape[0], b.shape[1] + 1))
@@ -59,6 +64,11 @@ class TickRows:
         self.rows = list(self._blocks)  # the block's matrices (views), made once
         # their bound products: ``dots[j](y1, out)`` is ``rows[j] @ y1`` without np.dot's dispatch
         self.dots = [row.dot for row in self.rows]
+        self._vectors = tuple(vectors)
+        self._vector_blocks = [np.empty((self.BLOCK, a.shape[1])) for a in self._vectors]
+        #: per array of ``vectors``, the rows of the current block (views, made once): row j of
+        #: ``vector_rows[v]`` is ``vectors[v][k·BLOCK + j]`` once block k is filled
+        self.vector_rows = [list(rows) for rows in self._vector_blocks]
         self.block = -1  # the block whose f rows are in place
 
     def set_constant(self, b: np.ndarray) -> None:
@@ -74,4 +84,6 @@ class TickRows:
         self._blocks[: hi - lo, :, -1] = self._f[lo:hi]
         for (rows, columns), values in self._extra:
             self._blocks[: hi - lo, rows, columns] = values[lo:hi]
+        for into, values in zip(self._vector_blocks, self._vectors, strict=True):
+            into[: hi - lo] = values[lo:hi]
         self.block = k

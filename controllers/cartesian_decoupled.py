@@ -252,11 +252,11 @@ class CartesianDecoupled(Controller):
             if orientation
             else []
         )
-        acc_rows = TickRows(
-            s_mat, table.ddx[:, :rows] + table.dx[:, :rows] * self.kv, rotation
-        )  # K_p (−R(q_d)) in S_i
+        acc_rows = TickRows(  # K_p (−R(q_d)) in S_i; X_d's position and orientation rows kept with it
+            s_mat, table.ddx[:, :rows] + table.dx[:, :rows] * self.kv, rotation, (table.x, table.quat)
+        )
         acc_dots, block = acc_rows.dots, TickRows.BLOCK
-        x_rows, quat_rows = list(table.x), list(table.quat)
+        x_rows, quat_rows = acc_rows.vector_rows
         xpos, xquat = d.site_xpos[site], d.site_xquat[site]
         acc, jminv, chol, bias = self._acc, self._jminv, self._chol, d.qfrc_bias
         iterate = self._iterate  # per run: it goes on from block to block
@@ -273,12 +273,15 @@ class CartesianDecoupled(Controller):
         null_dot = null.dot if redundant else None
 
         def tick(i: int) -> None:
+            k, j = divmod(i, block)
+            if k != acc_rows.block:
+                acc_rows.fill(k)
             jac_site(m, d, jacp, jacr, site)
             jac_dot(m, d, jdp, jdr, xpos, body)
             dq_dot(dq, u_dq)  # [J q̇; J̇ q̇; q̇]
-            subtract(x_rows[i], xpos, e_pos)
+            subtract(x_rows[j], xpos, e_pos)
             if orientation:  # r(q_d⁻¹ ⊗ q); the tick's matrix turns it into K_p r(q_d ⊗ q⁻¹)
-                sub_quat(e_rot, xquat, quat_rows[i])
+                sub_quat(e_rot, xquat, quat_rows[j])
             # J D⁻¹ and the Cholesky factor of Λ⁻¹ = J D⁻¹ Jᵀ; σ_min by one inverse iteration
             solve_m(m, d, jminv, jac)
             jminv_dot(jac_t, chol)
@@ -305,9 +308,6 @@ class CartesianDecoupled(Controller):
                 q_part[:] = q
                 null_dot(u_null, tn)
                 jminv_dot(tn, ns_part)
-            k, j = divmod(i, block)
-            if k != acc_rows.block:
-                acc_rows.fill(k)
             acc_dots[j](tail, acc)  # Ẍ* − J̇ q̇ (− J D⁻¹ τ_N)
             if self._damped is None:  # F = Λ (…)
                 chol_solve(force, chol, acc)
