@@ -58,8 +58,10 @@ def test_a_streamed_run_writes_every_tick_and_the_metrics_of_every_tick(tmp_path
         table.num_rows == TICKS and pq.ParquetFile(tmp_path / "run" / "timeseries.parquet").num_row_groups > 5
     )
     assert table.column_names == list(whole.timeseries)
-    for key, values in whole.timeseries.items():
+    for key, values in whole.timeseries.items():  # to the bit, whatever the encoding
         np.testing.assert_array_equal(table.column(key).to_numpy(), values, err_msg=key)
+    chunk = pq.ParquetFile(tmp_path / "run" / "timeseries.parquet").metadata.row_group(0).column(1)
+    assert "BYTE_STREAM_SPLIT" in chunk.encodings and chunk.compression == "LZ4"  # float bytes split, LZ4
     written = json.loads((tmp_path / "run" / "metrics.json").read_text())
     for key, value in whole.metrics.items():
         if key == "timing":

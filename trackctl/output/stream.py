@@ -116,13 +116,15 @@ class RunFiles(LogSink):
             table = pa.table({k: np.asarray(v, dtype=np.float64) for k, v in columns.items()})
             if self._writer is None:  # what the columns describe: read by compare, no plug-in code run
                 schema = table.schema.with_metadata({SPACE_KEY: self.space})
-                # No statistics to gather (nothing reads them). Dictionary pages, given up for a column
-                # chunk past 8 KB of them: a run that holds still repeats its values (300 s UR5 run:
-                # 3.6 MB against 9.8 MB without), and a moving one's distinct values go plain after
-                # 1024 of them (5 s: 12 ms against 18 ms with pyarrow's 1 MB limit, 7.7 ms without).
+                # No statistics to gather (nothing reads them). Each float column's bytes split into
+                # eight streams (BYTE_STREAM_SPLIT: byte k of every value together), compressed with
+                # LZ4: a moving value's sign and exponent bytes repeat, and a value that holds still
+                # repeats in all eight. Against dictionary pages (given up past 8 KB) with Snappy,
+                # the UR5's 5 s table is written in 7.4 ms instead of 11.6 (1.3 MB, not 1.95) and its
+                # 300 s table in 158 ms instead of 174 (2.1 MB, not 3.6). Lossless, as every encoding.
                 self._writer = pq.ParquetWriter(
                     self._parts["timeseries.parquet"], schema, write_statistics=False,
-                    dictionary_pagesize_limit=8192,
+                    use_dictionary=False, column_encoding="BYTE_STREAM_SPLIT", compression="lz4",
                 )  # fmt: skip
             self._writer.write_table(table.replace_schema_metadata(self._writer.schema.metadata))
         if self._rec is not None:
