@@ -106,3 +106,15 @@ def test_the_cli_runs_every_part_with_its_repeats(monkeypatch, capsys):
     assert cli_main(["bench", "--targets", "--quick", "--repeats", "5"]) == 0
     assert seen[0] == Settings(quiet=True) and seen[0].long > 0  # the 500 s rows
     assert seen[1] == dataclasses.replace(Settings.quick(), loop=5) and seen[1].long == 0
+
+
+def test_the_figures_are_written_as_json(tmp_path):
+    import json
+
+    ratio = Figure("", (2.0,), 3.0)
+    figures = [Figure("a", (1.0, 1.2), 1.15, unit="×"), Figure("b", (), 0.3, alternative=ratio)]
+    targets.write_json(figures, tmp_path / "t.json")
+    rows = json.loads((tmp_path / "t.json").read_text())["figures"]
+    assert [r["name"] for r in rows] == ["a", "b"]
+    assert rows[0]["values"] == [1.0, 1.2] and rows[0]["median"] == 1.1 and rows[0]["met"] is True
+    assert rows[1]["median"] is None and rows[1]["met"] is False and rows[1]["alternative"]["target"] == 3.0

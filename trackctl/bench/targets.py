@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import statistics
 import subprocess
 import sys
@@ -43,17 +44,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+# (both modules import only the standard library at their top)
+from trackctl.bench.endtoend import TARGET_PER_SECOND as PER_SECOND
+from trackctl.bench.endtoend import TARGET_RATIO as END_TO_END
+from trackctl.bench.sweep import COMMAND_TARGET as SWEEP_SPEEDUP
+from trackctl.bench.sweep import LIMIT_TARGET as HOST_SHARE
+
 if TYPE_CHECKING:
     from trackctl.bench.loop import Case
 
 #: The report's scenarios (UR5, Panda) and the sweep of part 6.
 REPORT_SCENARIOS = ("ur5_quintic_pd", "panda_line_cartesian_decoupled")
 SWEEP = "ur5_model_error"
-#: Issue 16's targets.
+#: Issue 16's other targets (the end-to-end, per-second and sweep targets are their benchmarks').
 LOOP_TARGETS = {"pd": 1.5, "pd_gravity": 1.8, "computed_torque": 2.0, "cartesian_decoupled": 4.5}
 STARTUP_SECONDS, STARTUP_RATIO = 0.25, 3.0  # < 0.25 s, or ≤ 3× ``python -c "import yaml"``
-END_TO_END, PER_SECOND, REPORT_SECONDS = 1.15, 0.3, 1.5
-SWEEP_SPEEDUP, HOST_SHARE = 1.6, 0.9
+REPORT_SECONDS = 1.5
 
 
 @dataclass(frozen=True)
@@ -331,13 +337,23 @@ def benchmark(settings: Settings) -> list[Figure]:
     return figures
 
 
+def write_json(figures: Sequence[Figure], path: Path) -> None:
+    """Every figure with its samples, target and verdict, as JSON."""
+    rows = [{**dataclasses.asdict(f), "median": f.median if f.measured else None, "met": f.met}
+            for f in figures]  # fmt: skip
+    path.write_text(json.dumps({"figures": rows}, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {path}")
+
+
 def from_bench(args: argparse.Namespace) -> int:
-    """``trackctl bench --targets [--quick] [--repeats N] [--quiet]``: ``--repeats`` sets the loop
-    part's rounds."""
+    """``trackctl bench --targets [--quick] [--repeats N] [--json FILE] [--quiet]``: ``--repeats`` sets
+    the loop part's rounds."""
     settings = Settings.quick(args.quiet) if args.quick else Settings(quiet=args.quiet)
     if args.repeats:
         settings = dataclasses.replace(settings, loop=args.repeats)
-    benchmark(settings)
+    figures = benchmark(settings)
+    if args.json is not None:
+        write_json(figures, args.json)
     return 0
 
 
@@ -350,9 +366,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--quick", action="store_true", help="fewer repeats, no 500 s rows")
     parser.add_argument("--quiet", action="store_true", help="no per-run progress lines")
+    parser.add_argument("--json", type=Path, metavar="FILE", help="also write every figure as JSON")
     args = parser.parse_args(argv)
     apply_defaults()  # one BLAS thread, as the trackctl command runs
-    benchmark(Settings.quick(args.quiet) if args.quick else Settings(quiet=args.quiet))
+    figures = benchmark(Settings.quick(args.quiet) if args.quick else Settings(quiet=args.quiet))
+    if args.json is not None:
+        write_json(figures, args.json)
     return 0
 
 
