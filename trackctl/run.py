@@ -293,6 +293,9 @@ def _run(
     loop goes (:class:`~trackctl.output.stream.RunFiles`)."""
     step(f"building {Path(scenario.robot.model).name} and the reference")
     sim = build_simulation(scenario)
+    # every body's pose in the log for what draws them (the recording, a live view) and for an
+    # in-memory result; a run that writes its files without the recording logs the ee site's body only
+    sim.log_bodies = record or live is not None or directory is None
     robot, controller = sim.robot, sim.controller
     violations = reference_range_violations(robot.model, robot.joint_names, sim.reference)
     with in_file(scenario.file):

@@ -162,7 +162,9 @@ class Simulation:
             task=controller.uses_task_reference(), block_ticks=self.block_ticks,
         )  # fmt: skip
         self.reference_metrics = self.reference.metrics  # notes on the conversion (metrics.json)
-        self.log_bodies = True  # log the body poses (the recording's 3D playback) with every row
+        # every body's pose in each row of the log (the recording's 3D playback, a live view); without
+        # it the log keeps the ee site's body only (the ee columns), and copies a seventh as much
+        self.log_bodies = True
         self.q0 = trajectory.initial()
         self.commands = CommandMap.from_drives(robot.drives)
         self.hooks = tuple(hooks)
@@ -531,7 +533,11 @@ class Simulation:
             if sensed else force_rows[first : first + count, np.asarray(robot.actuator_ids)]
         )  # fmt: skip
         if self.log_bodies:
-            signals["xpos"], signals["xquat"] = rows("xpos"), rows("xquat")
+            signals.update(self._poses(rows("xpos"), rows("xquat")))
+        elif robot.ee_site >= 0:  # the ee site's body alone, out of the rows of every body
+            b = int(self.model.site_bodyid[robot.ee_site])
+            signals["ee_xpos"] = arena.field("xpos", count, first, copy=False)[:, 3 * b : 3 * b + 3].copy()
+            signals["ee_xquat"] = arena.field("xquat", count, first, copy=False)[:, 4 * b : 4 * b + 4].copy()
         if stride > 1:
             signals = {k: np.ascontiguousarray(v[::stride]) for k, v in signals.items()}
         return signals
@@ -545,10 +551,17 @@ class Simulation:
             "ctrl": np.array(d.ctrl).reshape(1, -1), "act": np.array(d.act).reshape(1, -1),
             "force": np.zeros((1, len(robot.joint_names))),
         }  # fmt: skip
-        if self.log_bodies:
-            signals["xpos"] = np.array(d.xpos).reshape(1, -1, 3)
-            signals["xquat"] = np.array(d.xquat).reshape(1, -1, 4)
+        signals.update(self._poses(np.array(d.xpos).reshape(1, -1, 3), np.array(d.xquat).reshape(1, -1, 4)))
         return self._log(1, signals)
+
+    def _poses(self, xpos: np.ndarray, xquat: np.ndarray) -> dict[str, np.ndarray]:
+        """The pose signals of the log from every body's (rows, nbody, 3) and (rows, nbody, 4): those
+        arrays when the bodies are logged, and the ee site's body's (``ee_xpos``, ``ee_xquat``)."""
+        out = {"xpos": xpos, "xquat": xquat} if self.log_bodies else {}
+        if self.robot.ee_site >= 0:
+            body = int(self.model.site_bodyid[self.robot.ee_site])
+            out["ee_xpos"], out["ee_xquat"] = xpos[:, body], xquat[:, body]
+        return out
 
     def log_rows(self, first: int, last: int, stride: int = 1) -> Log:
         """The log of ticks ``first`` … ``last`` (every ``stride``-th) while the run goes on (a ``watch``
@@ -606,7 +619,8 @@ class Simulation:
         # (mj_step2 computes it): one copy per tick. With several steps per tick the sensor holds
         # the last step's torque, not the first's: then actuator_force is copied after mj_step2.
         sensed = robot.force_sensors is not None and substeps == 1
-        names = ["qpos", "qvel", "ctrl", "act"] + (["xpos", "xquat"] if self.log_bodies else [])
+        poses = self.log_bodies or robot.ee_site >= 0  # every body's, or the ee site's body's
+        names = ["qpos", "qvel", "ctrl", "act"] + (["xpos", "xquat"] if poses else [])
         # The rows go to the sink in blocks of ticks (those of the reference's blocks, shifted by one:
         # a tick's drive torque comes with the next row): the buffer holds one block and a chunk.
         ref_block = self.block_ticks  # the law is bound again at every multiple of this
@@ -753,8 +767,9 @@ class Simulation:
         (vectorised).
 
         ``signals`` (None: logging was off): ``qpos``, ``qvel``, ``ctrl``, ``act`` of each tick,
-        ``force`` (rows, n), the drives' motor torque K·i over the tick's first step, and, when
-        the body poses are logged, ``xpos`` (rows, nbody, 3), ``xquat`` (rows, nbody, 4).
+        ``force`` (rows, n), the drives' motor torque K·i over the tick's first step; when the body poses
+        are logged, ``xpos`` (rows, nbody, 3), ``xquat`` (rows, nbody, 4); and the pose of the ee site's
+        body, ``ee_xpos`` (rows, 3), ``ee_xquat`` (rows, 4).
         """
         m, robot = self.model, self.robot
         nj = len(robot.joint_names)
@@ -774,10 +789,10 @@ class Simulation:
         # the command as the controller gave it: joint torque (torque drives) or voltage
         command = np.where(torque_mode, gear * motor_torque, unclipped)
         body_xpos, body_xquat = signals.get("xpos"), signals.get("xquat")
+        ee_body_pos, ee_body_quat = signals.get("ee_xpos"), signals.get("ee_xquat")
         ee_pos = ee_quat = None
-        if body_xpos is not None and body_xquat is not None and ee >= 0:
-            body = int(m.site_bodyid[ee])
-            ee_pos, ee_quat = site_pose(m, ee, body_xpos[:, body], body_xquat[:, body])
+        if ee_body_pos is not None and ee_body_quat is not None and ee >= 0:
+            ee_pos, ee_quat = site_pose(m, ee, ee_body_pos, ee_body_quat)
         ref = self.reference.rows(first, rows, stride)  # copies
         ee_des = ee_quat_des = None
         if ref.x is not None and ref.quat is not None:
@@ -809,7 +824,7 @@ class Simulation:
 
         m, d, robot = self.model, self.data, self.robot
         poses = robot.pose_sensors
-        if robot.force_sensors is None or (self.log_bodies and poses is None):
+        if robot.force_sensors is None or (poses is None and (self.log_bodies or robot.ee_site >= 0)):
             return None
         rows, substeps = self.n_ticks, self.substeps
         spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -850,13 +865,13 @@ class Simulation:
                 "act": tick_states[:, 1 + nq + nv : 1 + nq + nv + na], "ctrl": table[:done],
                 "force": data[:, robot.force_sensors],
             }  # fmt: skip
-            if self.log_bodies and poses is not None:
+            if poses is not None:
                 xpos = np.zeros((done, m.nbody, 3))
                 xquat = np.zeros((done, m.nbody, 4))
                 xquat[:, 0, 0] = 1.0  # the world
                 xpos[:, 1:] = data[:, (poses[1:, 0, None] + np.arange(3)).ravel()].reshape(done, -1, 3)
                 xquat[:, 1:] = data[:, (poses[1:, 1, None] + np.arange(4)).ravel()].reshape(done, -1, 4)
-                signals["xpos"], signals["xquat"] = xpos, xquat
+                signals.update(self._poses(xpos, xquat))
         outcome = Outcome(self._log(done, signals), done * substeps, time.perf_counter() - start)
         if diverged:
             self._diagnose(outcome, done)

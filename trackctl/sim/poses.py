@@ -2,9 +2,8 @@
 
 :func:`site_pose` composes a site's world pose from its body's poses (MuJoCo's own composition,
 vectorised); :func:`site_path` gives X = kin(q) of the ``ee`` site for a whole joint path (the desired
-end-effector path of a joint trajectory, 9.6): one ``mj_kinematics`` per distinct row on a private
-MjData, the bodies' poses copied out in one slice (:class:`~trackctl.sim.arena.ArenaRows`), the site
-composed afterwards for all rows at once.
+end-effector path of a joint trajectory, 9.6): one ``mj_kinematics`` per row on a private MjData, the
+body pose copied out, the site composed afterwards for all rows at once.
 """
 
 from __future__ import annotations
@@ -13,8 +12,6 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
-
-from trackctl.sim.arena import ArenaRows
 
 __all__ = ["site_path", "site_pose"]
 
@@ -62,18 +59,13 @@ def site_path(
     full = np.tile(model.qpos0, (rows, 1))
     full[:, np.asarray(qpos_adr, dtype=int)] = distinct
     body = int(model.site_bodyid[site])
-    poses = ArenaRows(data, ["xpos", "xquat"], rows)  # the bodies' poses: one copy a row (neighbours)
-    pairs, live, kinematics = poses.pairs, data.qpos, mujoco.mj_kinematics
-    (buffer, span), one = pairs[0], len(pairs) == 1
-    for i, configuration in enumerate(full):  # positions only: no Jacobian, no velocities
-        live[:] = configuration
-        kinematics(model, data)
-        if one:
-            buffer[i] = span
-        else:
-            for rows_of, span_of in pairs:
-                rows_of[i] = span_of
-    xpos, xquat = poses.field("xpos", rows)[:, body], poses.field("xquat", rows)[:, body]
+    xpos, xquat = np.empty((rows, 3)), np.empty((rows, 4))
+    live, body_pos, body_quat = data.qpos, data.xpos[body], data.xquat[body]
+    for i in range(rows):  # positions only: no Jacobian, no velocities
+        live[:] = full[i]
+        mujoco.mj_kinematics(model, data)
+        xpos[i] = body_pos
+        xquat[i] = body_quat
     x, quat = site_pose(model, site, xpos, xquat)
     which = np.cumsum(new) - 1  # each row's distinct configuration
     return x[which], quat[which]
