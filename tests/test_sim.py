@@ -264,3 +264,48 @@ def test_the_task_reference_is_computed_only_for_a_law_that_reads_it():
     np.testing.assert_allclose(log.ee_des, task_x[: log.rows], rtol=0, atol=1e-12)
     dots = np.abs(np.sum(log.ee_quat_des * task_quat[: log.rows], axis=1))
     np.testing.assert_allclose(dots, 1.0, rtol=0, atol=1e-12)
+
+
+BLOWUP = {
+    "name": "blowup",
+    "robot": {"model": "single_joint"},
+    "sim": {"duration": 2.0, "integrator": "euler", "timestep": 0.001, "control_period": 0.002},
+    "trajectory": {"type": "step", "from": 0.0, "to": 1.0},
+    "controller": {"type": "pd", "kp": 1.0e6, "kv": 0.0},
+}
+
+
+def test_divergence_is_found_at_the_tick_that_raised_it():
+    """The counters are tested every tick only once MuJoCo's handler has heard a warning: the run
+    stops at the same tick as when they are tested every tick from the start."""
+    from trackctl.sim.log import Collect
+
+    sim = build_simulation(load_scenario(BLOWUP))
+    fast = sim.run(log=False)
+    sim.reset()
+    every_tick = sim._loop(None, False, None, Collect(), ["tested from the start"])
+    assert fast.diverged and every_tick.diverged
+    assert 0 < fast.sim_steps == every_tick.sim_steps < sim.n_ticks * sim.substeps
+    assert fast.diverged_time == every_tick.diverged_time and fast.diverged_joint == every_tick.diverged_joint
+    assert "MuJoCo:" in fast.reason  # the handler's message
+
+
+def test_a_warning_that_reaches_another_handler_still_ends_the_run(monkeypatch):
+    """A law that sets its own MuJoCo warning handler hides the first warning from the run's: the
+    counters, tested at every chunk's end, still find the divergence (at that chunk's end)."""
+    sim = build_simulation(load_scenario(BLOWUP))
+    start = sim.controller.start
+
+    def silencing_start(run):
+        law = start(run)
+
+        def silenced(i: int) -> None:
+            mujoco.set_mju_user_warning(lambda message: None)
+            law(i)
+
+        return silenced
+
+    monkeypatch.setattr(sim.controller, "start", silencing_start)
+    outcome = sim.run()
+    assert outcome.diverged and outcome.status == "diverged"
+    assert outcome.log.rows == sim.n_ticks  # found at the end of its chunk (the run's 1000 ticks)

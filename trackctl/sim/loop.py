@@ -13,7 +13,11 @@ Per control tick, in this order (:meth:`Simulation.run`):
    ``sensordata``, body poses; :class:`trackctl.sim.arena.ArenaRows`);
 6. ``mj_step2``; the command is held for the period's other physics steps (zero-order hold), with
    the disturbances acting before each;
-7. the divergence check: MuJoCo's four instability warning counters, compared as raw bytes.
+7. the divergence check: MuJoCo's four instability warning counters, compared as raw bytes, once
+   MuJoCo has warned of anything (a warning's first occurrence reaches the run's warning handler,
+   :meth:`Simulation.run`); until then the tick pays one test of the handler's list. The counters are
+   also compared at the end of every chunk of ticks, so that a warning that reached another handler
+   (a law that set its own) still ends the run, at that chunk's end.
 
 The body is written once (:meth:`Simulation._loop`); the optional parts (sensing, hooks, conversion,
 hold) are composed into a few functions before the loop starts, so a run that needs none of them
@@ -283,7 +287,7 @@ class Simulation:
         previous_handler = mujoco.get_mju_user_warning()
         mujoco.set_mju_user_warning(warnings.append)
         try:
-            outcome = self._loop(progress, log, watch, sink if sink is not None else Collect())
+            outcome = self._loop(progress, log, watch, sink if sink is not None else Collect(), warnings)
         finally:
             mujoco.set_mju_user_warning(previous_handler)
         if warnings and outcome.diverged:
@@ -582,7 +586,10 @@ class Simulation:
         logging: bool,
         watch: Callable[[int], None] | None,
         sink: LogSink,
+        warned: list[str],
     ) -> Outcome:
+        """The ticks of a run (module docstring); ``warned``: the messages MuJoCo's warning handler has
+        received during the run (non-empty once any warning was raised)."""
         m, d, robot = self.model, self.data, self.robot
         rows, substeps = self.n_ticks, self.substeps
         try:
@@ -638,6 +645,9 @@ class Simulation:
         force_rows = np.zeros((capacity if copy_force else 0, m.nactuator))
         pre, post, to_ctrl, hold = self._stages(bound, [] if one_span else pairs, copy_force, force_rows)
         probe, clear = self._warning_probe()
+        # the counters are tested every tick once MuJoCo has warned (its handler appends to ``warned``),
+        # or from the start if they moved before the loop
+        alarm: list[Any] = warned if probe.raw == clear else ["a warning before the loop"]
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
         self._logged = (arena, sensed, force_rows) if logging else None  # log_rows reads them meanwhile
         base = self._base = 0  # the tick of the buffer's first row
@@ -691,12 +701,16 @@ class Simulation:
                     step2(m, d)
                     if hold is not None:
                         hold(i, i - base)
-                    if probe.raw != clear:
+                    if alarm and probe.raw != clear:
                         diverged = True
                         done = i + 1
                         break
                 stepping = False
                 if diverged:
+                    break
+                if probe.raw != clear:  # a warning that reached another handler: found at the chunk's end
+                    diverged = True
+                    done = last
                     break
                 done = last
                 if progress is not None:
