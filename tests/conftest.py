@@ -21,6 +21,17 @@ SWEEP_BASE = {
 }
 
 
+#: A run that diverges within its first second: a single joint under P control with k_p = 10⁶ and the
+#: explicit Euler integrator (the loop's divergence check, exit code 3, partial outputs).
+BLOWUP = {
+    "name": "blowup",
+    "robot": {"model": "single_joint"},
+    "sim": {"duration": 2.0, "integrator": "euler", "timestep": 0.001, "control_period": 0.002},
+    "trajectory": {"type": "step", "from": 0.0, "to": 1.0},
+    "controller": {"type": "pd", "kp": 1.0e6, "kv": 0.0},
+}
+
+
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     """Run ``python -m trackctl ARGS`` and capture its output."""
     return subprocess.run(

@@ -9,6 +9,7 @@ import sys
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from conftest import BLOWUP
 from rerun.chunk import RrdReader
 
 from trackctl.scenario.schema import builtin_scenarios_dir
@@ -156,15 +157,8 @@ def test_existing_run_is_not_overwritten(tmp_path, cli):
 
 
 def test_diverging_run_exits_3_and_keeps_partial_outputs(tmp_path, cli):
-    raw = {
-        "name": "blowup",
-        "robot": {"model": "single_joint"},
-        "sim": {"duration": 2.0, "integrator": "euler", "timestep": 0.001, "control_period": 0.002},
-        "trajectory": {"type": "step", "from": 0.0, "to": 1.0},
-        "controller": {"type": "pd", "kp": 1.0e6, "kv": 0.0},
-    }
     out = tmp_path / "run"
-    proc = cli("run", str(write(tmp_path, raw)), "--out", str(out))
+    proc = cli("run", str(write(tmp_path, BLOWUP)), "--out", str(out))
     assert proc.returncode == 3
     assert "diverged at t = " in proc.stderr and "joint joint" in proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())

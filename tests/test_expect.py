@@ -6,6 +6,7 @@ import math
 
 import pytest
 import yaml
+from conftest import BLOWUP
 
 from trackctl import run_scenario
 from trackctl.cli.main import main
@@ -144,15 +145,7 @@ def test_unknown_metric_exits_2_before_running(tmp_path, cli):
 
 
 def test_divergence_takes_precedence_over_failed_bounds(tmp_path, cli):
-    raw = {
-        "name": "blowup",
-        "robot": {"model": "single_joint"},
-        "sim": {"duration": 2.0, "integrator": "euler", "timestep": 0.001, "control_period": 0.002},
-        "trajectory": {"type": "step", "from": 0.0, "to": 1.0},
-        "controller": {"type": "pd", "kp": 1.0e6, "kv": 0.0},
-        "output": {"rerun": False},
-        "expect": {"rms_error_max": 1e-9},
-    }
+    raw = {**BLOWUP, "output": {"rerun": False}, "expect": {"rms_error_max": 1e-9}}
     proc = cli("run", str(write(tmp_path, raw)), "--out", str(tmp_path / "run"))
     assert proc.returncode == 3
     assert "rms_error_max" in proc.stderr and "diverged at t = " in proc.stderr

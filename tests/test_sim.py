@@ -7,6 +7,7 @@ import textwrap
 import mujoco
 import numpy as np
 import pytest
+from conftest import BLOWUP
 
 from trackctl import run_scenario
 from trackctl.errors import ConfigError
@@ -264,15 +265,6 @@ def test_the_task_reference_is_computed_only_for_a_law_that_reads_it():
     np.testing.assert_allclose(log.ee_des, task_x[: log.rows], rtol=0, atol=1e-12)
     dots = np.abs(np.sum(log.ee_quat_des * task_quat[: log.rows], axis=1))
     np.testing.assert_allclose(dots, 1.0, rtol=0, atol=1e-12)
-
-
-BLOWUP = {
-    "name": "blowup",
-    "robot": {"model": "single_joint"},
-    "sim": {"duration": 2.0, "integrator": "euler", "timestep": 0.001, "control_period": 0.002},
-    "trajectory": {"type": "step", "from": 0.0, "to": 1.0},
-    "controller": {"type": "pd", "kp": 1.0e6, "kv": 0.0},
-}
 
 
 def test_divergence_is_found_at_the_tick_that_raised_it():
