@@ -41,7 +41,8 @@ class TickRows:
     i = k·BLOCK + j (these blocks of :attr:`BLOCK` rows are within the loop's block of ticks).
     The matrices live in one block of :attr:`BLOCK` ticks: B is written once, f's rows for block k
     go into the last column when the law enters it (``if k != rows.block: rows.fill(k)``); memory
-    stays constant whatever the run's length.
+    stays constant whatever the run's length. Other per-tick arrays the law reads a row of (``vectors``,
+    e.g. X_d) are kept the same way, a block at a time: row j of ``vector_rows[v]``.
     """
 
     BLOCK: ClassVar[int] = 256
@@ -78,7 +79,7 @@ class TickRows:
             self.fill(self.block)
 
     def fill(self, k: int) -> None:
-        """Put the per-tick entries of block ``k`` in place: f's rows and the other blocks'."""
+        """Put the per-tick entries of block ``k`` in place: f's rows, the other blocks' and the vectors'."""
         lo = k * self.BLOCK
         hi = min(lo + self.BLOCK, self._f.shape[0])
         self._blocks[: hi - lo, :, -1] = self._f[lo:hi]

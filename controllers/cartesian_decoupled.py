@@ -252,11 +252,14 @@ class CartesianDecoupled(Controller):
             if orientation
             else []
         )
-        acc_rows = TickRows(  # K_p (−R(q_d)) in S_i; X_d's position and orientation rows kept with it
-            s_mat, table.ddx[:, :rows] + table.dx[:, :rows] * self.kv, rotation, (table.x, table.quat)
+        acc_rows = TickRows(  # K_p (−R(q_d)) in S_i; X_d's position (and orientation) rows kept with it
+            s_mat,
+            table.ddx[:, :rows] + table.dx[:, :rows] * self.kv,
+            rotation,
+            (table.x, table.quat) if orientation else (table.x,),
         )
         acc_dots, block = acc_rows.dots, TickRows.BLOCK
-        x_rows, quat_rows = acc_rows.vector_rows
+        x_rows, quat_rows = acc_rows.vector_rows[0], acc_rows.vector_rows[-1]  # (quat's: with orientation)
         xpos, xquat = d.site_xpos[site], d.site_xquat[site]
         acc, jminv, chol, bias = self._acc, self._jminv, self._chol, d.qfrc_bias
         iterate = self._iterate  # per run: it goes on from block to block

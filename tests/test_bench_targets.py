@@ -92,7 +92,7 @@ def test_the_report_is_timed_after_a_run_in_a_fresh_process():
     assert len(figure.values) == 1 and math.isfinite(figure.values[0]) and figure.values[0] > 0.0
 
 
-def test_the_cli_runs_every_part_with_its_repeats(monkeypatch, capsys):
+def test_the_cli_passes_each_parts_repeats(monkeypatch, capsys):
     from trackctl.cli.main import main as cli_main
 
     seen: list[Settings] = []
@@ -118,3 +118,12 @@ def test_the_figures_are_written_as_json(tmp_path):
     assert [r["name"] for r in rows] == ["a", "b"]
     assert rows[0]["values"] == [1.0, 1.2] and rows[0]["median"] == 1.1 and rows[0]["met"] is True
     assert rows[1]["median"] is None and rows[1]["met"] is False and rows[1]["alternative"]["target"] == 3.0
+
+
+def test_the_loop_benchmarks_choices_are_refused_with_targets(capsys):
+    from trackctl.cli.main import main as cli_main
+
+    assert cli_main(["bench", "--targets", "--robots", "ur5", "--end-to-end"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("trackctl: error: --targets:")
+    assert "not --end-to-end, --robots" in err[0]

@@ -163,6 +163,36 @@ def test_decoupled_error_dynamics_hold_along_a_moving_circle():
     assert controller.metrics()["singular_fraction"] == 0.0
 
 
+@pytest.mark.parametrize("orientation", [True, False])
+def test_decoupled_law_across_blocks_of_tick_rows_out_of_order(orientation):
+    """X_d's rows and the tick matrices are kept a block of ticks at a time (TickRows): ticks visited
+    out of order across several blocks give the command each gives first thing after binding."""
+    from trackctl.controllers.affine import TickRows
+
+    block = TickRows.BLOCK
+    circle = {"type": "circle", "radius": 0.1, "plane": "xy", "duration": 1.0, "start": 0.0}
+    controller = {"type": "cartesian_decoupled", "wn": 20.0, "orientation": orientation}
+    sim = build_simulation(load_scenario(raw(controller, circle, duration=2.5 * block * 0.002)))
+    robot, data, table = sim.robot, sim.data, sim.reference.table(0)
+    assert table.rows > 2 * block + 100
+    rng = np.random.default_rng(1)
+    ticks = (0, block + 3, 57, 2 * block + 5, block - 1, block, 2 * block + 100)
+    states = {i: (table.q[i] + rng.normal(0.0, 0.03, 6), rng.normal(0.0, 0.2, 6)) for i in ticks}
+
+    def command(bound, i):
+        q, dq = states[i]
+        data.qpos[robot.qpos_adr], data.qvel[robot.dof_adr] = q, dq
+        mujoco.mj_step1(robot.model, data)
+        return bound.command(i)
+
+    sim.reset()
+    bound = sim.bind()
+    out_of_order = {i: command(bound, i) for i in ticks}
+    for i in ticks:
+        sim.reset()
+        np.testing.assert_array_equal(out_of_order[i], command(sim.bind(), i), err_msg=f"tick {i}")
+
+
 @pytest.mark.parametrize(("model", "q", "dq"), STATES, ids=[s[0] for s in STATES])
 def test_decoupled_model_terms_against_dense_numpy(model, q, dq):
     q, dq = np.asarray(q), np.asarray(dq)

@@ -275,7 +275,12 @@ def test_divergence_is_found_at_the_tick_that_raised_it():
     sim = build_simulation(load_scenario(BLOWUP))
     fast = sim.run(log=False)
     sim.reset()
-    every_tick = sim._loop(None, False, None, Collect(), ["tested from the start"])
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda message: None)  # as run() does: no ./MUJOCO_LOG.TXT
+    try:
+        every_tick = sim._loop(None, False, None, Collect(), ["tested from the start"])
+    finally:
+        mujoco.set_mju_user_warning(previous)
     assert fast.diverged and every_tick.diverged
     assert 0 < fast.sim_steps == every_tick.sim_steps < sim.n_ticks * sim.substeps
     assert fast.diverged_time == every_tick.diverged_time and fast.diverged_joint == every_tick.diverged_joint
@@ -284,8 +289,12 @@ def test_divergence_is_found_at_the_tick_that_raised_it():
 
 def test_a_warning_that_reaches_another_handler_still_ends_the_run(monkeypatch):
     """A law that sets its own MuJoCo warning handler hides the first warning from the run's: the
-    counters, tested at every chunk's end, still find the divergence (at that chunk's end)."""
-    sim = build_simulation(load_scenario(BLOWUP))
+    counters, tested at every chunk's end, still find the divergence (at that chunk's end, and say so)."""
+    from trackctl.sim.loop import QUIET_CHUNK
+
+    longer = {**BLOWUP, "sim": {**BLOWUP["sim"], "duration": 5.0}}  # 2500 ticks: more than one chunk
+    sim = build_simulation(load_scenario(longer))
+    assert sim.n_ticks > QUIET_CHUNK
     start = sim.controller.start
 
     def silencing_start(run):
@@ -298,6 +307,11 @@ def test_a_warning_that_reaches_another_handler_still_ends_the_run(monkeypatch):
         return silenced
 
     monkeypatch.setattr(sim.controller, "start", silencing_start)
-    outcome = sim.run()
+    previous = mujoco.get_mju_user_warning()
+    try:
+        outcome = sim.run()
+    finally:
+        mujoco.set_mju_user_warning(previous)
     assert outcome.diverged and outcome.status == "diverged"
-    assert outcome.log.rows == sim.n_ticks  # found at the end of its chunk (the run's 1000 ticks)
+    assert outcome.log.rows == QUIET_CHUNK  # found at the end of the first chunk, not of the run
+    assert "found at the end of a chunk of ticks" in outcome.reason

@@ -121,16 +121,29 @@ def test_a_large_recording_is_announced_before_the_run(tmp_path, monkeypatch):
     assert not [w for w in seen if "recording.rrd" in str(w.message)]
 
 
-def test_without_the_recording_only_the_ee_body_is_kept_and_the_table_is_the_same(tmp_path, small_blocks):
+def test_without_the_recording_only_the_ee_body_is_kept_and_the_table_is_the_same(
+    tmp_path, small_blocks, monkeypatch
+):
     """A run writing its files without the recording copies the ee site's body out of the logged rows,
     not every body's pose: its table (ee columns included) is the recorded run's to the bit."""
+    signals = loop.Simulation._signals
+    kept: dict[object, set[str]] = {}  # per simulation (kept alive), in the order they ran: its signals
+
+    def spied(self, *args, **kwargs):
+        out = signals(self, *args, **kwargs)
+        kept.setdefault(self, set()).update(out)
+        return out
+
+    monkeypatch.setattr(loop.Simulation, "_signals", spied)
     recorded = run_scenario(raw(), out_dir=tmp_path / "with")
     plain = run_scenario(raw(), out_dir=tmp_path / "without", rerun=False)
+    with_rec, without = kept.values()
+    assert {"xpos", "xquat", "ee_xpos"} <= with_rec  # every body, for the recording
+    assert "ee_xpos" in without and not {"xpos", "xquat"} & without
     assert not (tmp_path / "without" / "recording.rrd").exists()
     a = pq.read_table(tmp_path / "with" / "timeseries.parquet")
     b = pq.read_table(tmp_path / "without" / "timeseries.parquet")
     assert "ee/x" in a.column_names and a.equals(b)
-    assert plain.outcome.log.body_xpos is None and plain.outcome.log.ee is not None
 
     def physics(metrics: dict) -> dict:
         return {k: v for k, v in metrics.items() if k != "timing"}

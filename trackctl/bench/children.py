@@ -15,7 +15,7 @@ from typing import Any
 
 
 def cli_child(argv: Sequence[str]) -> int:
-    """``trackctl ARGV`` in this process (a child of :func:`trackctl.bench.sweep.whole_command`), the
+    """``trackctl ARGV`` in this process (a child of :func:`trackctl.bench.sweep.run_command`), the
     sweep's :attr:`~trackctl.sweep.runner.SweepResult.timings` written to the JSON file ``argv[0]``."""
     import trackctl.sweep.runner as runner
     from trackctl.cli.main import main as cli_main

@@ -538,7 +538,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--targets",
         action="store_true",
         help="instead: every figure of the performance issue against its target, in one run "
-        "(trackctl.bench.targets, ~10 min; --quick ~3 min)",
+        "(trackctl.bench.targets, ~4 min; --quick ~1.5 min)",
     )
 
 

@@ -25,8 +25,9 @@ Two parts, one run:
    times aside). Per run it also reports the CPU time used by anything else on the machine
    (``other CPU``): on a shared or virtual machine, runs with a large value are not comparable.
 
-The module imports only the standard library at its top: its helpers run as the child processes of
-part 1 (:mod:`trackctl.bench.children`) and must not cost the measured command anything extra.
+The module imports only the standard library at its top (``trackctl bench --targets`` imports it
+for its targets); the child processes of part 1 are :mod:`trackctl.bench.children`, which must not
+cost the measured command anything extra.
 """
 
 from __future__ import annotations

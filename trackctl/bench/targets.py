@@ -1,7 +1,8 @@
 """Every figure of issue 16 against its target, in one run: ``trackctl bench --targets``
 (``python -m trackctl.bench.targets``).
 
-Each part is measured as its own benchmark measures it (their docstrings say how), in this order:
+Each part is measured as its own benchmark measures it (their docstrings say how; part 4 is judged
+on another of the figures its benchmark prints), in this order:
 
 1. the loop ratios (:mod:`trackctl.bench.loop`): the bare loop (logging off) over raw ``mj_step``,
    UR5 and Panda, for the four Python laws the issue names (pd, pd_gravity, computed_torque,
@@ -275,8 +276,8 @@ def sweep_figures(repeats: int, settle: float) -> list[Figure]:
     return [
         Figure(f"sweep `{SWEEP}`, whole command, 2 workers / 1", (figures.command,), SWEEP_SPEEDUP,
                floor=True, unit="×"),
-        Figure(f"sweep `{SWEEP}`, case execution's speed-up / host limit ({figures.cases:.2f}× / "
-               f"{figures.limit:.2f}×)", (figures.share,), HOST_SHARE, floor=True),
+        Figure(f"sweep `{SWEEP}`, case execution's speed-up / host limit", (figures.share,), HOST_SHARE,
+               floor=True, note=f"{figures.cases:.2f}× / {figures.limit:.2f}×"),
     ]  # fmt: skip
 
 
@@ -347,7 +348,29 @@ def write_json(figures: Sequence[Figure], path: Path) -> None:
 
 def from_bench(args: argparse.Namespace) -> int:
     """``trackctl bench --targets [--quick] [--repeats N] [--json FILE] [--quiet]``: ``--repeats`` sets
-    the loop part's rounds."""
+    the loop part's rounds. The loop benchmark's other options choose what it measures; they are
+    refused here (a one-line error), since this benchmark measures what the issue names."""
+    from trackctl.bench import loop as bench_loop
+    from trackctl.errors import ConfigError
+
+    chosen = [
+        name
+        for name, given in (
+            ("--end-to-end", args.end_to_end),
+            ("--steps", args.steps is not None),
+            ("--robots", args.robots != ",".join(bench_loop.ROBOTS)),
+            ("--controllers", args.controllers != ",".join(bench_loop.CONTROLLERS)),
+            ("--no-contacts", args.no_contacts),
+            ("--no-live", args.no_live),
+        )
+        if given
+    ]
+    if chosen:
+        raise ConfigError(
+            "--targets",
+            f"measures the figures the performance issue names; it takes --quick, --repeats, --json and "
+            f"--quiet, not {', '.join(chosen)}",
+        )
     settings = Settings.quick(args.quiet) if args.quick else Settings(quiet=args.quiet)
     if args.repeats:
         settings = dataclasses.replace(settings, loop=args.repeats)

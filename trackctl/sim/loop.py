@@ -279,6 +279,11 @@ class Simulation:
         :class:`~trackctl.sim.log.Collect`: the whole log); the outcome holds ``sink.log()``.
         ``log=False`` skips the logging (the outcome's log then has no rows): only for measuring what
         logging costs (``trackctl bench``).
+
+        While it runs, MuJoCo's warning handler (one for the whole process) is this run's: a run finds
+        a divergence at its tick through it, and at the end of a chunk of ticks otherwise (a law that
+        sets its own handler; runs in several threads of one process, whose warnings reach whichever
+        handler was set last). Run simulations side by side in processes, as the sweeps do.
         """
         self.reset()
         # MuJoCo's default warning handler prints and appends to ./MUJOCO_LOG.TXT; collect
@@ -538,10 +543,11 @@ class Simulation:
         )  # fmt: skip
         if self.log_bodies:
             signals.update(self._poses(rows("xpos"), rows("xquat")))
-        elif robot.ee_site >= 0:  # the ee site's body alone, out of the rows of every body
-            b = int(self.model.site_bodyid[robot.ee_site])
-            signals["ee_xpos"] = arena.field("xpos", count, first, copy=False)[:, 3 * b : 3 * b + 3].copy()
-            signals["ee_xquat"] = arena.field("xquat", count, first, copy=False)[:, 4 * b : 4 * b + 4].copy()
+        elif robot.ee_site >= 0:  # the ee site's body alone, out of views of every body's rows
+            nbody = self.model.nbody
+            xpos = arena.field("xpos", count, first, copy=False).reshape(count, nbody, 3)
+            xquat = arena.field("xquat", count, first, copy=False).reshape(count, nbody, 4)
+            signals.update(self._poses(xpos, xquat, views=True))
         if stride > 1:
             signals = {k: np.ascontiguousarray(v[::stride]) for k, v in signals.items()}
         return signals
@@ -558,13 +564,15 @@ class Simulation:
         signals.update(self._poses(np.array(d.xpos).reshape(1, -1, 3), np.array(d.xquat).reshape(1, -1, 4)))
         return self._log(1, signals)
 
-    def _poses(self, xpos: np.ndarray, xquat: np.ndarray) -> dict[str, np.ndarray]:
+    def _poses(self, xpos: np.ndarray, xquat: np.ndarray, *, views: bool = False) -> dict[str, np.ndarray]:
         """The pose signals of the log from every body's (rows, nbody, 3) and (rows, nbody, 4): those
-        arrays when the bodies are logged, and the ee site's body's (``ee_xpos``, ``ee_xquat``)."""
+        arrays when the bodies are logged, and the ee site's body's (``ee_xpos``, ``ee_xquat``; copied
+        when ``views``: the arrays are views of a buffer that is written again)."""
         out = {"xpos": xpos, "xquat": xquat} if self.log_bodies else {}
         if self.robot.ee_site >= 0:
             body = int(self.model.site_bodyid[self.robot.ee_site])
-            out["ee_xpos"], out["ee_xquat"] = xpos[:, body], xquat[:, body]
+            pos, quat = xpos[:, body], xquat[:, body]
+            out["ee_xpos"], out["ee_xquat"] = (pos.copy(), quat.copy()) if views else (pos, quat)
         return out
 
     def log_rows(self, first: int, last: int, stride: int = 1) -> Log:
@@ -626,8 +634,8 @@ class Simulation:
         # (mj_step2 computes it): one copy per tick. With several steps per tick the sensor holds
         # the last step's torque, not the first's: then actuator_force is copied after mj_step2.
         sensed = robot.force_sensors is not None and substeps == 1
-        poses = self.log_bodies or robot.ee_site >= 0  # every body's, or the ee site's body's
-        names = ["qpos", "qvel", "ctrl", "act"] + (["xpos", "xquat"] if poses else [])
+        logs_poses = self.log_bodies or robot.ee_site >= 0  # every body's, or the ee site's body's
+        names = ["qpos", "qvel", "ctrl", "act"] + (["xpos", "xquat"] if logs_poses else [])
         # The rows go to the sink in blocks of ticks (those of the reference's blocks, shifted by one:
         # a tick's drive torque comes with the next row): the buffer holds one block and a chunk.
         ref_block = self.block_ticks  # the law is bound again at every multiple of this
@@ -673,6 +681,7 @@ class Simulation:
 
         done, i = 0, 0
         diverged = interrupted = stepping = False  # stepping: in the ticks (tick i is not done)
+        late = False  # the divergence was found at a chunk's end, not at its tick
         failure, culprit = "", ""
         offset = 0  # the tick of the law's row 0 (its block's first)
         start = time.perf_counter()
@@ -709,7 +718,7 @@ class Simulation:
                 if diverged:
                     break
                 if probe.raw != clear:  # a warning that reached another handler: found at the chunk's end
-                    diverged = True
+                    diverged = late = True
                     done = last
                     break
                 done = last
@@ -752,6 +761,11 @@ class Simulation:
             outcome.failed_time = float(self.times[done]) if done < rows else float(d.time)
         elif diverged:
             self._diagnose(outcome, done)
+            if late:
+                outcome.reason += (
+                    " (found at the end of a chunk of ticks: the warning did not reach this run's MuJoCo "
+                    "warning handler, so it was raised at this time or earlier)"
+                )
         return outcome
 
     def _culprit(self, exc: BaseException) -> str:
