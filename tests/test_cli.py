@@ -86,6 +86,7 @@ def test_shipped_scenario_by_name_and_set_override(tmp_path, cli):
     [
         (["run", "nope.yaml"], "scenario file not found: nope.yaml"),
         (["run", "{bad}"], "scenario file not found"),
+        (["run", "ur5_quintc_pd"], "shipped scenarios: trackctl list); did you mean ur5_quintic_pd"),
         (["run", "single_joint_step", "--set", "controller.kpp=1"], "controller.kpp: unknown key"),
         (["run", "single_joint_step", "--set", "sim.durration=1"], "sim.durration: unknown key"),
         (["run", "single_joint_step", "--set", "drives.default.resistance=-1"],

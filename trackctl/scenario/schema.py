@@ -241,6 +241,19 @@ def resolve_scenario_path(name: str | Path) -> Path:
     return shipped if shipped.is_file() else p
 
 
+def _no_scenario(name: str) -> str:
+    """The message for a scenario that is neither a file nor a shipped scenario's name."""
+    import difflib
+
+    shipped = sorted(p.stem for p in builtin_scenarios_dir().glob("*.yaml"))
+    close = difflib.get_close_matches(Path(name).stem, shipped, n=3, cutoff=0.6)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    return (
+        f"scenario file not found: {name} (a path to a YAML file, or the name of one of the "
+        f"{len(shipped)} shipped scenarios: trackctl list){hint}"
+    )
+
+
 def load_scenario(
     source: str | Path | Mapping[str, Any], overrides: Mapping[str, Any] | None = None
 ) -> Scenario:
@@ -250,6 +263,8 @@ def load_scenario(
         label = "<dict>"
     else:
         path = resolve_scenario_path(source)
+        if not path.is_file():
+            raise ConfigError("", _no_scenario(str(source)))
         raw = read_yaml(path)
         label = str(path)
     with in_file(None if label == "<dict>" else label):
