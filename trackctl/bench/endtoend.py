@@ -128,11 +128,15 @@ def run_arguments(scenario: Path, out: Path, rerun: bool, duration: float | None
     return args
 
 
-def trackctl_command(scenario: Path, out: Path, rerun: bool) -> list[str]:
-    """``trackctl run …`` as the user types it (the console script beside this interpreter)."""
+def trackctl_executable() -> list[str]:
+    """``trackctl`` as the user types it: the console script beside this interpreter (or ``-m``)."""
     beside = Path(sys.executable).with_name("trackctl")
-    exe = [str(beside)] if beside.is_file() else [sys.executable, "-m", "trackctl"]
-    return [*exe, *run_arguments(scenario, out, rerun)]
+    return [str(beside)] if beside.is_file() else [sys.executable, "-m", "trackctl"]
+
+
+def trackctl_command(scenario: Path, out: Path, rerun: bool) -> list[str]:
+    """``trackctl run …`` as the user types it."""
+    return [*trackctl_executable(), *run_arguments(scenario, out, rerun)]
 
 
 def baseline_command(prepared: Prepared, out: Path, rerun: bool) -> list[str]:

@@ -146,7 +146,8 @@ def _settle(limit_s: float = 15.0) -> None:
             return
 
 
-def _loadavg() -> str:
+def loadavg() -> str:
+    """The 1-minute load average (``?`` where /proc has none)."""
     try:
         return Path("/proc/loadavg").read_text(encoding="utf-8").split()[0]
     except OSError:
@@ -395,7 +396,7 @@ def scaling(args: argparse.Namespace) -> bool:
     times: dict[str, list[float]] = {name: [] for name, _ in configs}
     case_walls: dict[str, list[float]] = {name: [] for name, _ in configs}
     others: dict[str, list[float]] = {name: [] for name, _ in configs}
-    load_before = _loadavg()
+    load_before = loadavg()
     rows: dict[str, list[dict[str, Any]]] = {}
     with tempfile.TemporaryDirectory(prefix="trackctl-bench-") as tmp:
         for repeat in range(args.repeats):
@@ -450,7 +451,7 @@ def scaling(args: argparse.Namespace) -> bool:
         print(
             f"| Ray start-up (before each Ray run, not in its time) | {start_median:.2f} | {runs} | | | | |"
         )
-    print(f"\nsimulated {sim_total:g} s per sweep; load average before/after: {load_before} / {_loadavg()}")
+    print(f"\nsimulated {sim_total:g} s per sweep; load average before/after: {load_before} / {loadavg()}")
     print("mean case = one case's own wall time; it grows when the workers do not get a core each.")
     print("other CPU = machine CPU time (incl. hypervisor steal) not used by this benchmark during each run")
     print("(for the pool: minus its cases' wall time, its workers being the fork server's; n/a for Ray).")
@@ -499,7 +500,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("needs --cases >= 16, --duration >= 1 and --repeats >= 1")
     if args.command_repeats < 1 or args.raw_seconds <= 0:
         parser.error("needs --command-repeats >= 1 and --raw-seconds > 0")
-    print(f"machine: {machine()}; load average {_loadavg()}\n")
+    print(f"machine: {machine()}; load average {loadavg()}\n")
     same = True
     if not args.no_command:
         whole_command(args)

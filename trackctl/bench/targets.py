@@ -48,8 +48,10 @@ from typing import TYPE_CHECKING
 # (both modules import only the standard library at their top)
 from trackctl.bench.endtoend import TARGET_PER_SECOND as PER_SECOND
 from trackctl.bench.endtoend import TARGET_RATIO as END_TO_END
+from trackctl.bench.endtoend import trackctl_executable
 from trackctl.bench.sweep import COMMAND_TARGET as SWEEP_SPEEDUP
 from trackctl.bench.sweep import LIMIT_TARGET as HOST_SHARE
+from trackctl.bench.sweep import loadavg
 
 if TYPE_CHECKING:
     from trackctl.bench.loop import Case
@@ -156,11 +158,6 @@ def loop_figures(repeats: int, report: Callable[[str], None] | None) -> list[Fig
     return out
 
 
-def _trackctl() -> list[str]:
-    beside = Path(sys.executable).with_name("trackctl")
-    return [str(beside)] if beside.is_file() else [sys.executable, "-m", "trackctl"]
-
-
 def _wall(cmd: Sequence[str], env: dict[str, str]) -> float:
     start = time.perf_counter()
     subprocess.run(list(cmd), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
@@ -175,8 +172,8 @@ def startup_figures(repeats: int) -> list[Figure]:
     env = environment()
     commands = {
         "yaml": [sys.executable, "-c", "import yaml"],
-        "--help": [*_trackctl(), "--help"],
-        "list": [*_trackctl(), "list"],
+        "--help": [*trackctl_executable(), "--help"],
+        "list": [*trackctl_executable(), "list"],
     }
     times: dict[str, list[float]] = {k: [] for k in commands}
     for cmd in commands.values():
@@ -304,13 +301,6 @@ class Settings:
         return cls(loop=3, startup=3, pairs=3, short=3, long=0, report=2, sweep=1, settle=5.0, quiet=quiet)
 
 
-def _load() -> str:
-    try:
-        return Path("/proc/loadavg").read_text(encoding="utf-8").split()[0]
-    except OSError:
-        return "?"
-
-
 def benchmark(settings: Settings) -> list[Figure]:
     """Measure every part (module docstring), printing as it goes; the figures."""
     from trackctl.bench.endtoend import machine_line
@@ -331,10 +321,11 @@ def benchmark(settings: Settings) -> list[Figure]:
         start = time.perf_counter()
         print(f"## {name} …", file=sys.stderr, flush=True)
         figures += part()
-        print(f"## {name}: {time.perf_counter() - start:.0f} s (load {_load()})", file=sys.stderr, flush=True)
+        took = time.perf_counter() - start
+        print(f"## {name}: {took:.0f} s (load {loadavg()})", file=sys.stderr, flush=True)
     print()
     print(table(figures))
-    print(f"\nload after: {_load()}; the benchmark took {time.perf_counter() - began:.0f} s")
+    print(f"\nload after: {loadavg()}; the benchmark took {time.perf_counter() - began:.0f} s")
     return figures
 
 
